@@ -1,0 +1,23 @@
+//! gemfire: a batch renderer for light dispersion in crystals and gems.
+//!
+//! It follows Sun, Fracchia, Drew and Calvert, "Rendering light dispersion with a composite
+//! spectral model": a Whitted-style tracer whose white rays split once, on first entering a
+//! dispersive object, into monochromatic rays, over spectra made of a smooth sampled part
+//! plus spikes. One module per concept:
+//!
+//! - [`spectrum`]: composite spectra and their algebra;
+//! - [`colour`]: spectra to CIE XYZ and linear sRGB;
+//! - [`illuminant`]: built-in and user light spectra;
+//! - [`dispersion`]: refractive index laws and material presets;
+//! - [`optics`]: reflection, refraction, Fresnel;
+//! - [`data`]: the embedded reference tables.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod colour;
+pub mod data;
+pub mod dispersion;
+pub mod illuminant;
+pub mod materials_cmd;
+pub mod optics;
+pub mod spectrum;

@@ -1,0 +1,67 @@
+//! `gemfire materials`: the table of material presets with their optical constants.
+
+use std::fmt::Write;
+
+use crate::dispersion::{constants, presets};
+
+/// Output format of the materials table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned columns for reading.
+    Table,
+    /// `id,name,n_B,n_C,n_D,n_F,n_G,V_D,DISP`.
+    Csv,
+}
+
+/// Renders every preset: n at the Fraunhofer lines B C D F G, V_D and DISP = n_G − n_B.
+pub fn materials_table(format: Format) -> String {
+    let mut out = String::new();
+    match format {
+        Format::Csv => {
+            out.push_str("id,name,n_B,n_C,n_D,n_F,n_G,V_D,DISP\n");
+            for p in presets() {
+                let c = constants(&p.model);
+                let name = if p.name.contains(',') {
+                    format!("\"{}\"", p.name)
+                } else {
+                    p.name.clone()
+                };
+                let _ = write!(out, "{},{}", p.id, name);
+                for n in c.n {
+                    let _ = write!(out, ",{n:.6}");
+                }
+                let _ = writeln!(out, ",{:.3},{:.5}", c.abbe_d, c.disp);
+            }
+        }
+        Format::Table => {
+            let _ = writeln!(
+                out,
+                "{:<18} {:<42} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7}",
+                "id", "name", "n_B", "n_C", "n_D", "n_F", "n_G", "V_D", "DISP"
+            );
+            let _ = writeln!(
+                out,
+                "{:<18} {:<42} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7}",
+                "", "", "687.0", "656.3", "589.3", "486.1", "430.8", "", "G−B"
+            );
+            for p in presets() {
+                let c = constants(&p.model);
+                let mut name = p.name.clone();
+                if name.chars().count() > 42 {
+                    name = name.chars().take(41).collect::<String>() + "…";
+                }
+                let _ = write!(out, "{:<18} {:<42}", p.id, name);
+                for n in c.n {
+                    let _ = write!(out, " {n:>8.5}");
+                }
+                let _ = writeln!(out, " {:>7.2} {:>7.4}", c.abbe_d, c.disp);
+            }
+            out.push_str(
+                "\npaper-* rows are the paper's Table 2 as (n_D, V) two-term Cauchy laws; that \
+                 table is not self-consistent,\nso their DISP differs from the paper's. Use the \
+                 measured presets for real materials.\n",
+            );
+        }
+    }
+    out
+}

@@ -1,0 +1,194 @@
+//! Index laws and presets against tests/data/dispersion_fraunhofer.csv (n at B C D F G,
+//! V_D and DISP evaluated in float64 from the measured Sellmeier data).
+
+use gemfire::dispersion::{
+    abbe_to_cauchy, constants, preset, presets, DispersionError, IndexModel, FRAUNHOFER,
+};
+
+use crate::util::{close, col, gemfire, oracle};
+
+#[test]
+fn every_measured_preset_matches_the_fraunhofer_table() {
+    let (h, rows) = oracle("dispersion_fraunhofer.csv");
+    let measured: Vec<_> = presets()
+        .iter()
+        .filter(|p| !p.id.starts_with("paper-"))
+        .collect();
+    assert_eq!(measured.len(), rows.len());
+    for r in &rows {
+        let p = measured
+            .iter()
+            .find(|p| p.name == r[0])
+            .unwrap_or_else(|| panic!("no preset for {}", r[0]));
+        let c = constants(&p.model);
+        for (k, (line, nm)) in FRAUNHOFER.iter().enumerate() {
+            let want: f64 = r[col(&h, &format!("n_{line}_{nm:.1}"))].parse().unwrap();
+            close(c.n[k], want, 1e-5, &format!("{} n_{line}", p.id));
+        }
+        let v: f64 = r[col(&h, "V_D")].parse().unwrap();
+        let disp: f64 = r[col(&h, "DISP_G_minus_B")].parse().unwrap();
+        close(c.abbe_d, v, 2e-3, &format!("{} V_D", p.id));
+        close(c.disp, disp, 1e-5, &format!("{} DISP", p.id));
+    }
+}
+
+#[test]
+fn preset_ids_are_short_and_cover_the_table() {
+    for id in [
+        "n-bk7",
+        "f2",
+        "sf11",
+        "n-sf11",
+        "n-sf10",
+        "fused-silica",
+        "quartz",
+        "diamond",
+        "sapphire",
+        "cubic-zirconia",
+        "rutile",
+        "moissanite-6h",
+        "moissanite-4h",
+        "water",
+    ] {
+        let p = preset(id).unwrap();
+        assert!(p.valid_nm.0 < p.valid_nm.1);
+        assert!(p.model.disperses());
+    }
+    assert_eq!(preset("diamond").unwrap().valid_nm, (226.0, 760.0));
+    assert!(matches!(
+        preset("unobtainium"),
+        Err(DispersionError::UnknownPreset(_))
+    ));
+}
+
+#[test]
+fn paper_presets_keep_the_tables_nd_and_v() {
+    // Table 2 as printed: (n_D, V).
+    for (id, nd, v) in [
+        ("paper-quartz", 1.54, 39.89),
+        ("paper-crown", 1.50, 56.48),
+        ("paper-light-flint", 1.60, 38.24),
+        ("paper-dense-flint", 1.75, 25.60),
+        ("paper-diamond", 2.42, 37.17),
+    ] {
+        let c = constants(&preset(id).unwrap().model);
+        close(c.n[2], nd, 1e-9, id);
+        close(c.abbe_d, v, 1e-6, id);
+        // A two-term Cauchy law has DISP/(n_F − n_C) = 1.71142 (paper_table2_consistency.csv).
+        let ratio = c.disp / (c.n[3] - c.n[1]);
+        close(ratio, 1.71142, 1e-4, id);
+    }
+}
+
+#[test]
+fn abbe_fit_is_a_two_term_cauchy() {
+    let (a, b) = abbe_to_cauchy(1.5168, 64.17);
+    let m = IndexModel::Cauchy(vec![a, b]);
+    let c = constants(&m);
+    close(c.n[2], 1.5168, 1e-12, "n_D");
+    close(c.abbe_d, 64.17, 1e-9, "V_D");
+}
+
+#[test]
+fn cauchy_and_constant_models() {
+    let m = IndexModel::Cauchy(vec![1.5, 0.004]);
+    close(m.n(500.0), 1.5 + 0.004 / 0.25, 1e-12, "Cauchy at 0.5 µm");
+    assert!(m.disperses());
+    let c = IndexModel::Constant(1.502);
+    assert!(!c.disperses());
+    assert_eq!(c.n(400.0), c.n(700.0));
+    assert!(!IndexModel::Cauchy(vec![1.5]).disperses());
+}
+
+#[test]
+fn invalid_index_models_are_typed_errors() {
+    let vis = (380.0, 780.0);
+    assert!(matches!(
+        IndexModel::Constant(0.9).validate(vis),
+        Err(DispersionError::IndexBelowOne { .. })
+    ));
+    assert!(matches!(
+        IndexModel::Cauchy(vec![-1.0, 0.5]).validate(vis),
+        Err(DispersionError::NegativeCauchyA(_))
+    ));
+    // A pole at 500 nm: C = 0.25 µm².
+    assert!(matches!(
+        IndexModel::Sellmeier {
+            a: 1.0,
+            terms: vec![(1.0, 0.25)],
+            d: 0.0
+        }
+        .validate(vis),
+        Err(DispersionError::PoleInVisible { .. })
+    ));
+    // n² < 1 in the visible.
+    assert!(matches!(
+        IndexModel::Sellmeier {
+            a: 0.5,
+            terms: vec![],
+            d: 0.0
+        }
+        .validate(vis),
+        Err(DispersionError::IndexBelowOne { .. })
+    ));
+    assert!(matches!(
+        IndexModel::Constant(f64::NAN).validate(vis),
+        Err(DispersionError::NotFinite(_))
+    ));
+    assert!(matches!(
+        IndexModel::Abbe { nd: 1.5, vd: 0.0 }.validate(vis),
+        Err(DispersionError::BadAbbe(_))
+    ));
+    for p in presets() {
+        p.model.validate(p.valid_nm).unwrap();
+    }
+    let msg = IndexModel::Constant(0.9)
+        .validate(vis)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("below 1"), "{msg}");
+}
+
+#[test]
+fn outside_range_use_warns_once() {
+    let p = preset("rutile").unwrap();
+    assert!(gemfire::dispersion::warn_outside_range(
+        "rutile-test",
+        p.valid_nm,
+        (380.0, 780.0)
+    ));
+    assert!(!gemfire::dispersion::warn_outside_range(
+        "rutile-test",
+        p.valid_nm,
+        (380.0, 780.0)
+    ));
+    assert!(!gemfire::dispersion::warn_outside_range(
+        "n-bk7-test",
+        preset("n-bk7").unwrap().valid_nm,
+        (380.0, 780.0)
+    ));
+}
+
+#[test]
+fn materials_command_prints_csv_with_the_exact_header() {
+    let out = gemfire(&["materials", "--format", "csv"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("id,name,n_B,n_C,n_D,n_F,n_G,V_D,DISP"));
+    let diamond = lines
+        .clone()
+        .find(|l| l.starts_with("diamond,"))
+        .expect("diamond row");
+    let f = gemfire::data::split_csv(diamond);
+    assert_eq!(f.len(), 9);
+    close(f[4].parse().unwrap(), 2.417259, 1e-6, "diamond n_D");
+    close(f[7].parse().unwrap(), 55.269, 1e-3, "diamond V_D");
+    close(f[8].parse().unwrap(), 0.04447, 1e-5, "diamond DISP");
+    assert_eq!(lines.count(), presets().len());
+
+    let table = gemfire(&["materials"]);
+    assert!(table.status.success());
+    let t = String::from_utf8(table.stdout).unwrap();
+    assert!(t.contains("moissanite-6h") && t.contains("V_D") && t.contains("DISP"));
+}

@@ -1,0 +1,43 @@
+//! Helpers shared by the integration tests: reading the oracle CSVs in `tests/data/` and
+//! running the binary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// Rows of `tests/data/NAME` as strings (the `#` source line and the header skipped),
+/// with the header.
+pub fn oracle(name: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header = gemfire::data::split_csv(lines.next().unwrap());
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(gemfire::data::split_csv)
+        .collect();
+    (header, rows)
+}
+
+/// Index of column `name` in a header.
+pub fn col(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// Runs the gemfire binary with `args`.
+pub fn gemfire(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args(args)
+        .output()
+        .expect("run gemfire")
+}
+
+/// Asserts |a − b| ≤ tol with a message.
+#[track_caller]
+pub fn close(a: f64, b: f64, tol: f64, what: &str) {
+    assert!((a - b).abs() <= tol, "{what}: {a} vs {b} (tol {tol})");
+}
