@@ -14,10 +14,23 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod animation;
 pub mod colour;
+pub mod components;
 pub mod data;
 pub mod dispersion;
+pub mod film;
+pub mod frame_scene;
 pub mod illuminant;
 pub mod materials_cmd;
+pub mod obj;
 pub mod optics;
+pub mod preview;
+pub mod render;
+pub mod resolve;
+pub mod sampler;
+pub mod sequence;
+pub mod shapes;
 pub mod spectrum;
+pub mod stats;
+pub mod tracer;

@@ -2,7 +2,12 @@
 
 mod util;
 
+mod animation;
 mod colour;
 mod dispersion;
 mod optics;
+mod output;
+mod render;
+mod sequences;
+mod shapes;
 mod spectrum;

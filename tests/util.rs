@@ -41,3 +41,29 @@ pub fn gemfire(args: &[&str]) -> Output {
 pub fn close(a: f64, b: f64, tol: f64, what: &str) {
     assert!((a - b).abs() <= tol, "{what}: {a} vs {b} (tol {tol})");
 }
+
+/// Parses and resolves sequence text (no files are read or written).
+pub fn scene(ron: &str) -> gemfire::resolve::Scene {
+    let spec = gemfire::sequence::parse(ron, "<test>").unwrap_or_else(|e| panic!("{e}"));
+    gemfire::resolve::resolve(spec, "<test>", std::path::Path::new("."))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Renders frame `frame` of sequence text in memory.
+pub fn render(ron: &str, frame: u32) -> (gemfire::film::Film, gemfire::stats::FrameRecord) {
+    let mut s = scene(ron);
+    gemfire::render::render_one(&mut s, frame, &|| {})
+}
+
+/// CIE xy of a linear sRGB pixel.
+pub fn xy_of_rgb(p: [f32; 4]) -> (f32, f32, f32) {
+    let m = gemfire::colour::xyz_to_srgb_matrix().inverse();
+    let v = m * glam::Vec3::new(p[0], p[1], p[2]);
+    let (x, y) = gemfire::colour::chromaticity(v);
+    (x, y, v.y)
+}
+
+/// A fresh temporary directory.
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}

@@ -1,0 +1,134 @@
+//! Animation systems: plain functions over the world, run each frame in a fixed order.
+//!
+//! Every system computes the pose at a frame from the rest pose and the frame number alone,
+//! never from the previous frame, so frames can be rendered in any order, by any farm task,
+//! and come out the same. The order is visible in [`run_systems`]:
+//! rest pose → keyframes → turntable → camera orbit → aim.
+
+use glam::{Mat3, Quat, Vec3};
+use hecs::World;
+
+use crate::components::{
+    Aim, Camera, CameraRest, Keyframes, Orbit, RestPose, Transform, Turntable,
+};
+use crate::resolve::euler;
+use crate::sequence::{Interpolation, Key};
+
+/// Poses every entity for `frame`.
+pub fn run_systems(world: &mut World, frame: f32) {
+    rest_pose_system(world);
+    keyframe_system(world, frame);
+    turntable_system(world, frame);
+    orbit_system(world, frame);
+    aim_system(world);
+}
+
+/// Puts every entity back at its rest pose.
+pub fn rest_pose_system(world: &mut World) {
+    for (t, rest) in world.query_mut::<(&mut Transform, &RestPose)>() {
+        *t = rest.0;
+    }
+    for (c, rest) in world.query_mut::<(&mut Camera, &CameraRest)>() {
+        *c = rest.0;
+    }
+}
+
+/// Keyed channels replace the rest pose's; channels no key sets keep it.
+pub fn keyframe_system(world: &mut World, frame: f32) {
+    for (t, k) in world.query_mut::<(&mut Transform, &Keyframes)>() {
+        if let Some(v) = sample(k, frame, |k| k.translation) {
+            t.translation = v;
+        }
+        if let Some(q) = sample_rotation(k, frame) {
+            t.rotation = q;
+        }
+        if let Some(s) = sample(k, frame, |k| k.scale.map(Vec3::splat)) {
+            t.scale = s.x;
+        }
+    }
+    for (c, k) in world.query_mut::<(&mut Camera, &Keyframes)>() {
+        if let Some(v) = sample(k, frame, |k| k.translation) {
+            c.position = v;
+        }
+        if let Some(v) = sample(k, frame, |k| k.target) {
+            c.target = v;
+        }
+    }
+}
+
+/// Rotates about the turntable axis by `start + frame · speed`, after any keyed rotation.
+pub fn turntable_system(world: &mut World, frame: f32) {
+    for (t, tt) in world.query_mut::<(&mut Transform, &Turntable)>() {
+        let angle = (tt.start_deg + frame * tt.degrees_per_frame).to_radians();
+        t.rotation = (Quat::from_axis_angle(tt.axis, angle) * t.rotation).normalize();
+    }
+}
+
+/// Moves an orbiting camera round its target; azimuth 0 is on the target's +z side.
+pub fn orbit_system(world: &mut World, frame: f32) {
+    for (c, o) in world.query_mut::<(&mut Camera, &Orbit)>() {
+        let az = (o.start_deg + frame * o.degrees_per_frame).to_radians();
+        c.position = o.target + Vec3::new(o.radius * az.sin(), o.height, o.radius * az.cos());
+        c.target = o.target;
+    }
+}
+
+/// Turns aimed entities so their local −z axis points at the target, keeping local +y
+/// as close to world +y as the direction allows.
+pub fn aim_system(world: &mut World) {
+    for (t, aim) in world.query_mut::<(&mut Transform, &Aim)>() {
+        t.rotation = look_rotation(aim.0 - t.translation);
+    }
+}
+
+/// The rotation taking local −z to `dir` with local +y toward world +y.
+pub fn look_rotation(dir: Vec3) -> Quat {
+    let f = dir.normalize();
+    let up = if f.cross(Vec3::Y).length() < 1e-4 {
+        Vec3::Z
+    } else {
+        Vec3::Y
+    };
+    let right = f.cross(up).normalize();
+    let up = right.cross(f);
+    Quat::from_mat3(&Mat3::from_cols(right, up, -f)).normalize()
+}
+
+/// The interpolation parameter between two keys.
+fn ease(interp: Interpolation, t: f32) -> f32 {
+    match interp {
+        Interpolation::Linear => t,
+        Interpolation::Smooth => t * t * (3.0 - 2.0 * t),
+    }
+}
+
+/// The keys that set a channel, bracketing `frame`: (a, b, t), or a held value.
+fn bracket<T: Copy>(
+    k: &Keyframes,
+    frame: f32,
+    get: impl Fn(&Key) -> Option<T>,
+) -> Option<(T, T, f32)> {
+    let keyed: Vec<(f32, T)> = k
+        .keys
+        .iter()
+        .filter_map(|key| Some((key.frame, get(key)?)))
+        .collect();
+    let (first, last) = (keyed.first()?, keyed.last()?);
+    if frame <= first.0 {
+        return Some((first.1, first.1, 0.0));
+    }
+    if frame >= last.0 {
+        return Some((last.1, last.1, 0.0));
+    }
+    let i = keyed.windows(2).position(|w| frame < w[1].0)?;
+    let ((f0, a), (f1, b)) = (keyed[i], keyed[i + 1]);
+    Some((a, b, ease(k.interpolation, (frame - f0) / (f1 - f0))))
+}
+
+fn sample(k: &Keyframes, frame: f32, get: impl Fn(&Key) -> Option<Vec3>) -> Option<Vec3> {
+    bracket(k, frame, get).map(|(a, b, t)| a.lerp(b, t))
+}
+
+fn sample_rotation(k: &Keyframes, frame: f32) -> Option<Quat> {
+    bracket(k, frame, |key| key.rotation_deg.map(euler)).map(|(a, b, t)| a.slerp(b, t))
+}

@@ -1,0 +1,389 @@
+//! The flat, read-only scene of one frame, extracted from the posed world.
+//!
+//! Like bevy's render-world extraction or pbrt-v4's scene → aggregate step: world-space
+//! triangles in BVH order with their facet normals and surface ids, a table of surfaces,
+//! a table of emitters for light sampling, the distinct spectral lines of all emitters, the
+//! background and the camera. The tracer reads only this, so it runs on every core without
+//! locks and the ECS never enters the hot loop.
+
+use std::time::Duration;
+
+use glam::{Vec3, Vec3A};
+use hecs::World;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::rt_triangle::RtTriangle;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+
+use crate::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
+use crate::dispersion::{warn_outside_range, IndexModel};
+use crate::sequence::Strength;
+use crate::spectrum::{Smooth, Spectrum};
+
+/// The wavelength range the stratum rays of a split cover, nm.
+pub const STRATA_NM: (f32, f32) = (380.0, 780.0);
+
+/// What a ray sees where it hits.
+#[derive(Clone, Debug)]
+pub enum Surface {
+    /// A dielectric: Fresnel reflection and refraction.
+    Dielectric {
+        /// The index law.
+        model: IndexModel,
+        /// Whether a white ray splits here.
+        disperses: bool,
+        /// n for white rays when the law does not disperse.
+        n_const: f32,
+        /// n at each smooth grid sample, for the spectral Fresnel of a split's reflection.
+        n_grid: Box<Smooth>,
+        /// Beer–Lambert coefficient per unit length.
+        absorption: Option<Box<Smooth>>,
+    },
+    /// A mirror.
+    Mirror {
+        /// Reflectance.
+        reflectance: Box<Smooth>,
+    },
+    /// Lambertian, lit directly.
+    Diffuse {
+        /// Albedo.
+        albedo: Box<Smooth>,
+    },
+    /// The front of an emitter (its back is black).
+    Emitter {
+        /// Index into `FrameScene::lights`.
+        light: u32,
+    },
+}
+
+/// Emitted radiance, split the way the tracer estimates it: the smooth part is seen only by
+/// white and stratum rays, each line only by its line ray.
+#[derive(Clone, Debug, Default)]
+pub struct Emission {
+    /// Smooth radiance.
+    pub smooth: Smooth,
+    /// Line weights, indexed like `FrameScene::lines`.
+    pub lines: Vec<f32>,
+}
+
+impl Emission {
+    fn new(s: &Spectrum, lines: &[f32]) -> Emission {
+        Emission {
+            smooth: s.smooth,
+            lines: lines.iter().map(|&l| s.spike_at(l)).collect(),
+        }
+    }
+}
+
+/// An emitter for light sampling: its world-space triangles and their area CDF.
+#[derive(Clone, Debug)]
+pub struct Emitter {
+    /// Radiance.
+    pub emission: Emission,
+    /// World-space triangles (facing the emission).
+    pub tris: Vec<[Vec3; 3]>,
+    /// Unit normals (the emitting side).
+    pub normals: Vec<Vec3>,
+    /// Cumulative area fractions, last = 1.
+    pub cdf: Vec<f32>,
+    /// Total area.
+    pub area: f32,
+}
+
+impl Emitter {
+    /// A point on the emitter for uniform numbers (u, v, w): its position and normal.
+    /// Uniform in area, so the pdf is 1 / area.
+    #[inline]
+    pub fn sample(&self, u: f32, v: f32, w: f32) -> (Vec3, Vec3) {
+        let i = self
+            .cdf
+            .partition_point(|&c| c < u)
+            .min(self.tris.len() - 1);
+        let [a, b, c] = self.tris[i];
+        let su = v.sqrt();
+        let p = a * (1.0 - su) + b * (su * (1.0 - w)) + c * (su * w);
+        (p, self.normals[i])
+    }
+}
+
+/// The camera as the tracer uses it.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraFrame {
+    /// Eye.
+    pub origin: Vec3,
+    /// Unit view direction.
+    pub forward: Vec3,
+    /// Unit right.
+    pub right: Vec3,
+    /// Unit up.
+    pub up: Vec3,
+    /// tan(vertical fov / 2).
+    pub tan_half: f32,
+    /// Width / height.
+    pub aspect: f32,
+    /// Lens radius.
+    pub aperture: f32,
+    /// Focus distance along the view direction.
+    pub focus: f32,
+}
+
+/// Per-triangle data in BVH order.
+#[derive(Clone, Copy, Debug)]
+pub struct Prim {
+    /// Outward unit normal.
+    pub normal: Vec3,
+    /// Index into `FrameScene::surfaces`.
+    pub surface: u32,
+}
+
+/// One frame, flattened for the tracer.
+pub struct FrameScene {
+    bvh: Option<CwBvh>,
+    tris: Vec<RtTriangle>,
+    /// Per-triangle normal and surface, in BVH order.
+    pub prims: Vec<Prim>,
+    /// Surfaces (one per gem, one per light).
+    pub surfaces: Vec<Surface>,
+    /// Emitters.
+    pub lights: Vec<Emitter>,
+    /// Distinct line wavelengths of every emitter and the background, nm.
+    pub lines: Vec<f32>,
+    /// Whether any emitter or the background has a smooth part (else strata are skipped).
+    pub has_smooth_emission: bool,
+    /// What escaping rays see.
+    pub background: Emission,
+    /// The camera.
+    pub camera: CameraFrame,
+    /// Offset for spawned rays, scaled to the scene.
+    pub eps: f32,
+    /// Seconds spent building the BVH.
+    pub bvh_seconds: f64,
+}
+
+impl FrameScene {
+    /// Closest hit: distance and triangle index.
+    #[inline]
+    pub fn intersect(&self, o: Vec3, d: Vec3) -> Option<(f32, usize)> {
+        let bvh = self.bvh.as_ref()?;
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        let tris = &self.tris;
+        if bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)) {
+            Some((hit.t, hit.primitive_id as usize))
+        } else {
+            None
+        }
+    }
+
+    /// Whether anything lies between `o` and `o + d · tmax`.
+    #[inline]
+    pub fn occluded(&self, o: Vec3, d: Vec3, tmax: f32) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, tmax);
+        let tris = &self.tris;
+        !bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r))
+    }
+
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.tris.len()
+    }
+}
+
+/// Builds the frame scene from the posed world.
+pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
+    let mut tris: Vec<Triangle> = Vec::new();
+    let mut prims: Vec<Prim> = Vec::new();
+    let mut surfaces: Vec<Surface> = Vec::new();
+
+    // Distinct line wavelengths, in a fixed order.
+    let mut lines: Vec<f32> = background.spikes().iter().map(|s| s.lambda).collect();
+    let mut lights_in: Vec<(SpawnOrder, Transform, Light)> = world
+        .query::<(&SpawnOrder, &Transform, &Light)>()
+        .iter()
+        .map(|(o, t, l)| (*o, *t, l.clone()))
+        .collect();
+    lights_in.sort_by_key(|l| l.0);
+    for (_, _, l) in &lights_in {
+        lines.extend(l.spectrum.spikes().iter().map(|s| s.lambda));
+    }
+    lines.sort_by(f32::total_cmp);
+    lines.dedup();
+
+    let push_mesh = |tris: &mut Vec<Triangle>,
+                     prims: &mut Vec<Prim>,
+                     t: &Transform,
+                     m: &crate::shapes::Mesh,
+                     surface: u32| {
+        let mat = t.matrix();
+        let mut out = Vec::with_capacity(m.triangles.len());
+        for i in 0..m.triangles.len() {
+            let [a, b, c] = m.corners(i).map(|p| mat.transform_point3(p));
+            let n = (b - a).cross(c - a);
+            if n.length_squared() == 0.0 {
+                continue;
+            }
+            tris.push(Triangle {
+                v0: a.into(),
+                v1: b.into(),
+                v2: c.into(),
+            });
+            prims.push(Prim {
+                normal: n.normalize(),
+                surface,
+            });
+            out.push([a, b, c]);
+        }
+        out
+    };
+
+    let mut lights = Vec::new();
+    let mut has_smooth_emission = !background.smooth.is_zero();
+    for (_, t, l) in &lights_in {
+        let surface = surfaces.len() as u32;
+        surfaces.push(Surface::Emitter {
+            light: lights.len() as u32,
+        });
+        let wt = push_mesh(&mut tris, &mut prims, t, &l.mesh, surface);
+        let areas: Vec<f32> = wt
+            .iter()
+            .map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length())
+            .collect();
+        let area: f32 = areas.iter().sum();
+        let mut acc = 0.0;
+        let cdf = areas
+            .iter()
+            .map(|a| {
+                acc += a / area;
+                acc
+            })
+            .collect();
+        let radiance = match l.strength {
+            Strength::Radiance(r) => r,
+            Strength::Power(p) => p / (std::f32::consts::PI * area),
+        };
+        let spectrum = l.spectrum.scale(radiance);
+        has_smooth_emission |= !spectrum.smooth.is_zero();
+        lights.push(Emitter {
+            emission: Emission::new(&spectrum, &lines),
+            normals: wt
+                .iter()
+                .map(|[a, b, c]| (*b - *a).cross(*c - *a).normalize())
+                .collect(),
+            tris: wt,
+            cdf,
+            area,
+        });
+    }
+
+    let mut gems: Vec<(SpawnOrder, Transform, Gem)> = world
+        .query::<(&SpawnOrder, &Transform, &Gem)>()
+        .iter()
+        .map(|(o, t, g)| (*o, *t, g.clone()))
+        .collect();
+    gems.sort_by_key(|g| g.0);
+    for (_, t, g) in &gems {
+        let surface = surfaces.len() as u32;
+        surfaces.push(match &g.material {
+            Material::Dielectric(d) => {
+                if d.model.disperses() {
+                    warn_outside_range(
+                        &d.name,
+                        d.valid_nm,
+                        (STRATA_NM.0 as f64, STRATA_NM.1 as f64),
+                    );
+                }
+                Surface::Dielectric {
+                    disperses: d.model.disperses(),
+                    n_const: d.model.n(587.6) as f32,
+                    n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),
+                    absorption: d.absorption.map(Box::new),
+                    model: d.model.clone(),
+                }
+            }
+            Material::Mirror { reflectance } => Surface::Mirror {
+                reflectance: Box::new(*reflectance),
+            },
+            Material::Diffuse { albedo } => Surface::Diffuse {
+                albedo: Box::new(*albedo),
+            },
+        });
+        push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
+    }
+
+    // Scene size sets the ray offset.
+    let (lo, hi) = tris.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), t| {
+            let (a, b, c) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
+            (lo.min(a).min(b).min(c), hi.max(a).max(b).max(c))
+        },
+    );
+    let extent = if tris.is_empty() {
+        1.0
+    } else {
+        (hi - lo).max_element().max(1e-3)
+    };
+
+    let start = std::time::Instant::now();
+    let (bvh, rt, prims) = if tris.is_empty() {
+        (None, Vec::new(), Vec::new())
+    } else {
+        let bvh = build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let rt: Vec<RtTriangle> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| RtTriangle::from(&tris[i as usize]))
+            .collect();
+        let p: Vec<Prim> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| prims[i as usize])
+            .collect();
+        (Some(bvh), rt, p)
+    };
+    let bvh_seconds = start.elapsed().as_secs_f64();
+
+    let cam = world
+        .query::<&Camera>()
+        .iter()
+        .next()
+        .copied()
+        .expect("a resolved world has a camera");
+    let forward = (cam.target - cam.position).normalize();
+    let right = forward.cross(cam.up).normalize();
+    let up = right.cross(forward);
+
+    FrameScene {
+        bvh,
+        tris: rt,
+        prims,
+        surfaces,
+        lights,
+        background: Emission::new(background, &lines),
+        lines,
+        has_smooth_emission,
+        camera: CameraFrame {
+            origin: cam.position,
+            forward,
+            right,
+            up,
+            tan_half: (cam.fov_deg.to_radians() / 2.0).tan(),
+            aspect,
+            aperture: cam.aperture,
+            focus: cam
+                .focus_distance
+                .unwrap_or(cam.position.distance(cam.target)),
+        },
+        eps: 1e-4 * extent,
+        bvh_seconds,
+    }
+}

@@ -1,0 +1,101 @@
+//! Wavefront OBJ meshes: `v` and `f` records (polygons fan-triangulated, `v/vt/vn` and
+//! negative indices accepted); everything else is ignored. Errors name the line.
+
+use std::path::Path;
+
+use glam::Vec3;
+use thiserror::Error;
+
+use crate::shapes::Mesh;
+
+/// What can go wrong reading an OBJ file.
+#[derive(Debug, Error)]
+pub enum ObjError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A malformed record.
+    #[error("{path}:{line}: {what}")]
+    Syntax {
+        /// The file.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// No triangles.
+    #[error("{0}: the file has no faces")]
+    Empty(String),
+}
+
+/// Reads an OBJ file into a mesh; each face becomes one facet.
+pub fn load_obj(path: &Path) -> Result<Mesh, ObjError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ObjError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    parse_obj(&text, &name)
+}
+
+/// Parses OBJ text; `name` is used in error messages.
+pub fn parse_obj(text: &str, name: &str) -> Result<Mesh, ObjError> {
+    let mut mesh = Mesh::default();
+    let err = |line: usize, what: String| ObjError::Syntax {
+        path: name.to_string(),
+        line,
+        what,
+    };
+    for (ln, raw) in text.lines().enumerate() {
+        let line = ln + 1;
+        let mut it = raw.split_whitespace();
+        match it.next() {
+            Some("v") => {
+                let c: Vec<f32> = it
+                    .take(3)
+                    .map(|s| s.parse::<f32>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|e| err(line, format!("bad vertex coordinate: {e}")))?;
+                if c.len() != 3 || c.iter().any(|v| !v.is_finite()) {
+                    return Err(err(line, "a vertex needs three finite coordinates".into()));
+                }
+                mesh.positions.push(Vec3::new(c[0], c[1], c[2]));
+            }
+            Some("f") => {
+                let n = mesh.positions.len() as i64;
+                let ids: Vec<u32> = it
+                    .map(|s| {
+                        let first = s.split('/').next().unwrap_or("");
+                        let i: i64 = first
+                            .parse()
+                            .map_err(|_| err(line, format!("bad vertex index {s:?}")))?;
+                        let k = if i < 0 { n + i } else { i - 1 };
+                        if k < 0 || k >= n {
+                            return Err(err(line, format!("vertex index {i} out of range")));
+                        }
+                        Ok(k as u32)
+                    })
+                    .collect::<Result<_, _>>()?;
+                if ids.len() < 3 {
+                    return Err(err(line, "a face needs at least three vertices".into()));
+                }
+                let facet = mesh.facets.last().map_or(0, |f| f + 1);
+                for k in 1..ids.len() - 1 {
+                    mesh.triangles.push([ids[0], ids[k], ids[k + 1]]);
+                    mesh.facets.push(facet);
+                }
+            }
+            _ => {}
+        }
+    }
+    if mesh.triangles.is_empty() {
+        return Err(ObjError::Empty(name.to_string()));
+    }
+    Ok(mesh)
+}

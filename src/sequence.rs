@@ -1,0 +1,514 @@
+//! The sequence file: a RON description of an animation, read in two phases.
+//!
+//! Phase one deserializes the file into the plain `*Spec` structs below, with
+//! `deny_unknown_fields` on every struct so a typo is an error, and defaults for everything
+//! a user would not want to write. A syntax error, a typo, a wrong type or a missing field
+//! reports the file, line and column. Phase two ([`crate::resolve`]) checks values and
+//! turns specs into domain types, naming the field of any invalid value.
+//!
+//! The specs serialize back to RON, so a resolved set of settings (after command-line
+//! overrides) round-trips through the file format. `docs/sequence-format.md` documents every
+//! field.
+
+use std::path::Path;
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::dispersion::IndexModel;
+use crate::shapes::{EmitterShape, Shape};
+
+/// A whole sequence file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceSpec {
+    /// Name of the sequence (used in the default output pattern and the stats file).
+    pub name: String,
+    /// Number of frames (frame numbers 0 … frames − 1).
+    #[serde(default = "default_frames")]
+    pub frames: u32,
+    /// Frames per second (metadata for players; animation is specified per frame).
+    #[serde(default = "default_fps")]
+    pub fps: f32,
+    /// Where and how frames are written.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Tracer settings.
+    #[serde(default)]
+    pub tracer: TracerSettings,
+    /// The camera.
+    pub camera: CameraSpec,
+    /// Area lights.
+    #[serde(default)]
+    pub lights: Vec<LightSpec>,
+    /// Gems and other objects.
+    #[serde(default)]
+    pub gems: Vec<GemSpec>,
+}
+
+fn default_frames() -> u32 {
+    1
+}
+fn default_fps() -> f32 {
+    24.0
+}
+
+/// Output files.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSpec {
+    /// Output directory, relative to the working directory.
+    pub dir: String,
+    /// File name with a run of `#` replaced by the zero-padded frame number. Empty means
+    /// `<name>.####.exr`.
+    pub pattern: String,
+    /// Image width and height in pixels.
+    pub resolution: (u32, u32),
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            dir: "out".into(),
+            pattern: String::new(),
+            resolution: (640, 360),
+        }
+    }
+}
+
+/// How the wavelengths of a split are chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum WavelengthMode {
+    /// The paper's fixed stratum centres: reproducible, banded with few wavelengths.
+    Uniform,
+    /// One jitter per pixel sample, shared by all strata: banding becomes noise that
+    /// averages away.
+    Stratified,
+}
+
+/// Settings of the tracer (Tungsten keeps these in one plain struct too).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TracerSettings {
+    /// Camera samples per pixel (stratified, box filter).
+    pub spp: u32,
+    /// Monochromatic stratum rays per split (N).
+    pub wavelengths: u32,
+    /// Stratum placement.
+    pub wavelength_mode: WavelengthMode,
+    /// Longest specular chain, in bounces after the camera ray.
+    pub max_depth: u32,
+    /// Rays whose throughput falls below this are cut off.
+    pub min_throughput: f32,
+    /// Shadow rays per light at each diffuse hit (stratified over the light).
+    pub shadow_samples: u32,
+    /// What rays that leave the scene see. `None` is black.
+    pub background: Option<EmissionSpec>,
+    /// Added to every random-number key, for independent renders of the same frame.
+    pub seed: u64,
+}
+
+impl Default for TracerSettings {
+    fn default() -> Self {
+        TracerSettings {
+            spp: 16,
+            wavelengths: 9,
+            wavelength_mode: WavelengthMode::Stratified,
+            max_depth: 12,
+            min_throughput: 1e-3,
+            shadow_samples: 4,
+            background: None,
+            seed: 0,
+        }
+    }
+}
+
+/// A spectrum as written in a sequence file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SpectrumSpec {
+    /// CIE D65 daylight.
+    D65,
+    /// CIE illuminant A (incandescent).
+    A,
+    /// Equal-energy white.
+    E,
+    /// CIE F11 fluorescent: phosphor bands plus mercury lines.
+    F11,
+    /// Low-pressure sodium: the D lines only.
+    Sodium,
+    /// Mercury lamp: five strong lines plus a weak continuum.
+    Mercury,
+    /// Planck blackbody at this temperature, kelvin.
+    Blackbody(f32),
+    /// The same value at every wavelength.
+    Constant(f32),
+    /// A table of (nm, value), linearly interpolated, zero outside.
+    Table(Vec<(f32, f32)>),
+    /// Spectral lines only: (nm, weight).
+    Lines(Vec<(f32, f32)>),
+    /// A smooth table plus lines.
+    Composite {
+        /// (nm, value).
+        table: Vec<(f32, f32)>,
+        /// (nm, weight).
+        lines: Vec<(f32, f32)>,
+    },
+}
+
+/// An emitted spectrum with its strength.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmissionSpec {
+    /// Spectral shape; normalised to unit luminance before scaling.
+    pub spectrum: SpectrumSpec,
+    /// How strong.
+    pub strength: Strength,
+}
+
+/// The strength of an emitter. The spectrum is first scaled to luminance Y = 1, so a
+/// radiance of 1 renders a directly seen emitter at Y = 1 in the image.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Strength {
+    /// Luminance-normalised radiance.
+    Radiance(f32),
+    /// Total emitted power in the same units: radiance = power / (π · area) for a
+    /// one-sided flat emitter, power / (π · 4πr²) for a sphere.
+    Power(f32),
+}
+
+/// Position, rotation and uniform scale of an entity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransformSpec {
+    /// Position.
+    pub translation: Vec3,
+    /// Euler angles in degrees, applied about x, then y, then z (intrinsic XYZ).
+    pub rotation_deg: Vec3,
+    /// Uniform scale.
+    pub scale: f32,
+}
+
+impl Default for TransformSpec {
+    fn default() -> Self {
+        TransformSpec {
+            translation: Vec3::ZERO,
+            rotation_deg: Vec3::ZERO,
+            scale: 1.0,
+        }
+    }
+}
+
+/// Interpolation between keyframes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Interpolation {
+    /// Straight lines (rotations slerped).
+    #[default]
+    Linear,
+    /// Smooth-step easing in and out of each key.
+    Smooth,
+}
+
+/// One keyframe; channels left out are not keyed here.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Key {
+    /// Frame number (may be fractional).
+    pub frame: f32,
+    /// Position (the camera's position for the camera).
+    #[serde(default)]
+    pub translation: Option<Vec3>,
+    /// Euler angles in degrees (not for the camera).
+    #[serde(default)]
+    pub rotation_deg: Option<Vec3>,
+    /// Uniform scale (not for the camera).
+    #[serde(default)]
+    pub scale: Option<f32>,
+    /// Look-at target (camera and lights).
+    #[serde(default)]
+    pub target: Option<Vec3>,
+}
+
+/// Animation attached to an entity. Systems run them in a fixed order each frame:
+/// keyframes, then turntable, then orbit, then aiming.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum AnimationSpec {
+    /// Rotation about an axis through the entity's origin.
+    Turntable {
+        /// Rotation axis (normalised).
+        #[serde(default = "y_axis")]
+        axis: Vec3,
+        /// Angle at frame 0, degrees.
+        #[serde(default)]
+        start_deg: f32,
+        /// Degrees per frame; if neither this nor `frames_per_revolution` is given, one
+        /// revolution over the sequence.
+        #[serde(default)]
+        degrees_per_frame: Option<f32>,
+        /// Frames for one full turn.
+        #[serde(default)]
+        frames_per_revolution: Option<f32>,
+    },
+    /// Keyframed channels; outside the keys the first or last value holds.
+    Keyframes {
+        /// Linear or smooth-step.
+        #[serde(default)]
+        interpolation: Interpolation,
+        /// The keys, in increasing frame order.
+        keys: Vec<Key>,
+    },
+    /// Camera only: circle around `target` at `radius`, `height` above it.
+    Orbit {
+        /// Centre of the orbit and look-at point.
+        target: Vec3,
+        /// Horizontal distance from the target.
+        radius: f32,
+        /// Height above the target.
+        #[serde(default)]
+        height: f32,
+        /// Azimuth at frame 0, degrees (0 = +z side of the target).
+        #[serde(default)]
+        start_deg: f32,
+        /// Degrees per frame (default: one revolution over the sequence).
+        #[serde(default)]
+        degrees_per_frame: Option<f32>,
+    },
+}
+
+fn y_axis() -> Vec3 {
+    Vec3::Y
+}
+
+/// The camera.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    /// Eye position.
+    pub position: Vec3,
+    /// Look-at point.
+    #[serde(default)]
+    pub target: Vec3,
+    /// Up direction.
+    #[serde(default = "y_axis")]
+    pub up: Vec3,
+    /// Vertical field of view, degrees.
+    #[serde(default = "default_fov")]
+    pub fov_deg: f32,
+    /// Thin-lens aperture radius (0 = pinhole).
+    #[serde(default)]
+    pub aperture: f32,
+    /// Distance of the plane in focus (default: the distance to the target).
+    #[serde(default)]
+    pub focus_distance: Option<f32>,
+    /// Camera animation: `Orbit` and/or `Keyframes` (translation = position, target).
+    #[serde(default)]
+    pub animation: Vec<AnimationSpec>,
+}
+
+fn default_fov() -> f32 {
+    30.0
+}
+
+/// An area light.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightSpec {
+    /// Name, for messages.
+    #[serde(default)]
+    pub name: String,
+    /// Emitter shape.
+    pub shape: EmitterShape,
+    /// Emitted spectrum and strength.
+    pub emission: EmissionSpec,
+    /// Placement.
+    #[serde(default)]
+    pub transform: TransformSpec,
+    /// Aim: a flat emitter's −z axis is turned toward this point.
+    #[serde(default)]
+    pub target: Option<Vec3>,
+    /// Animation.
+    #[serde(default)]
+    pub animation: Vec<AnimationSpec>,
+}
+
+/// A gem or any other object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GemSpec {
+    /// Name, for messages.
+    #[serde(default)]
+    pub name: String,
+    /// Shape.
+    pub shape: Shape,
+    /// Material.
+    pub material: MaterialSpec,
+    /// Placement.
+    #[serde(default)]
+    pub transform: TransformSpec,
+    /// Animation.
+    #[serde(default)]
+    pub animation: Vec<AnimationSpec>,
+}
+
+/// A refractive index as written in a file: a preset id or one of the laws of
+/// [`IndexModel`], written the same way.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum IndexSpec {
+    /// A preset by id (`gemfire materials` lists them).
+    Preset(String),
+    /// The same index at every wavelength.
+    Constant(f64),
+    /// `n = A₀ + A₁/λ² + …`, λ in µm.
+    Cauchy(Vec<f64>),
+    /// `n² = a + Σ b_i λ²/(λ² − c_i) + d λ²`, λ in µm.
+    Sellmeier {
+        /// Constant term.
+        a: f64,
+        /// Pairs (B_i, C_i µm²).
+        terms: Vec<(f64, f64)>,
+        /// λ² coefficient.
+        #[serde(default)]
+        d: f64,
+    },
+    /// Two-term Cauchy through `nd` with Abbe number `vd`.
+    Abbe {
+        /// n_D.
+        nd: f64,
+        /// V_D.
+        vd: f64,
+    },
+}
+
+impl IndexSpec {
+    /// The law, with a name for messages and the range its data is valid in (the visible
+    /// range for explicit laws).
+    pub fn resolve(
+        &self,
+    ) -> Result<(String, IndexModel, (f64, f64)), crate::dispersion::DispersionError> {
+        use crate::dispersion::{preset, VISIBLE_NM};
+        let explicit = |m: IndexModel| Ok((format!("{m:?}"), m, VISIBLE_NM));
+        match self {
+            IndexSpec::Preset(id) => {
+                let p = preset(id)?;
+                Ok((p.id.to_string(), p.model.clone(), p.valid_nm))
+            }
+            IndexSpec::Constant(n) => explicit(IndexModel::Constant(*n)),
+            IndexSpec::Cauchy(c) => explicit(IndexModel::Cauchy(c.clone())),
+            IndexSpec::Sellmeier { a, terms, d } => explicit(IndexModel::Sellmeier {
+                a: *a,
+                terms: terms.clone(),
+                d: *d,
+            }),
+            IndexSpec::Abbe { nd, vd } => explicit(IndexModel::Abbe { nd: *nd, vd: *vd }),
+        }
+    }
+}
+
+/// A material as written in a file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum MaterialSpec {
+    /// A transparent dielectric; Fresnel reflection and refraction.
+    Dielectric {
+        /// Refractive index.
+        index: IndexSpec,
+        /// Beer–Lambert absorption coefficient per unit length (body colour).
+        #[serde(default)]
+        absorption: Option<SpectrumSpec>,
+    },
+    /// A specular mirror.
+    Mirror {
+        /// Reflectance per wavelength.
+        #[serde(default = "mirror_default")]
+        reflectance: SpectrumSpec,
+    },
+    /// A Lambertian surface lit directly by the area lights.
+    Diffuse {
+        /// Albedo per wavelength.
+        albedo: SpectrumSpec,
+    },
+}
+
+fn mirror_default() -> SpectrumSpec {
+    SpectrumSpec::Constant(0.95)
+}
+
+/// Why a sequence file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum SequenceError {
+    /// The file could not be read.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Syntax, a typo, a wrong type or a missing field.
+    #[error("{file}:{line}:{col}: {msg}")]
+    Syntax {
+        /// The file.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong.
+        msg: String,
+    },
+    /// A value out of range, named by its field path.
+    #[error("{file}: invalid value for {field}: {msg}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// Field path, e.g. `gems[0].material.index`.
+        field: String,
+        /// What is wrong.
+        msg: String,
+    },
+}
+
+/// `IMPLICIT_SOME` lets optional fields be written without `Some(…)`;
+/// `UNWRAP_VARIANT_NEWTYPES` lets `Brilliant(table: 0.56)` stand for `Brilliant((table: 0.56))`.
+fn extensions() -> ron::extensions::Extensions {
+    ron::extensions::Extensions::IMPLICIT_SOME
+        | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES
+}
+
+fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(extensions())
+}
+
+/// Parses sequence text; `file` names it in errors.
+pub fn parse(text: &str, file: &str) -> Result<SequenceSpec, SequenceError> {
+    ron_options()
+        .from_str(text)
+        .map_err(|e: ron::error::SpannedError| SequenceError::Syntax {
+            file: file.to_string(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            msg: e.code.to_string(),
+        })
+}
+
+/// Reads and parses a sequence file.
+pub fn load(path: &Path) -> Result<SequenceSpec, SequenceError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SequenceError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    parse(&text, &file)
+}
+
+/// Writes a sequence back as RON (the same format [`parse`] reads).
+pub fn to_ron(seq: &SequenceSpec) -> String {
+    let pretty = ron::ser::PrettyConfig::new()
+        .depth_limit(6)
+        .extensions(extensions());
+    ron_options()
+        .to_string_pretty(seq, pretty)
+        .expect("a sequence always serializes")
+}
+
+/// The built-in default sequence: a round brilliant diamond turning under area lights.
+pub const DEFAULT_SEQUENCE: &str = include_str!("../sequences/turntable.ron");

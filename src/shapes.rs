@@ -1,0 +1,687 @@
+//! Gem and emitter shapes as closed, outward-facing triangle meshes in local space.
+//!
+//! Every faceted gem here is convex, so each is built the way a cutter thinks of it: as the
+//! intersection of the half-spaces behind its facet planes. The clipper starts from a large
+//! box and cuts it by one plane after another, so the result is closed and outward-facing by
+//! construction, whatever angles the user chooses; a plane that cuts nothing adds no facet.
+//! Triangles remember which facet they belong to, so tests can count facets.
+//!
+//! Local frames: y is up; gems are centred on the origin with a size of about 1.
+
+use std::f64::consts::PI;
+
+use glam::{DVec3, Vec3};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A triangle mesh: positions, triangles (counter-clockwise seen from outside) and the facet
+/// each triangle belongs to.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Vertex indices, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Facet id of each triangle.
+    pub facets: Vec<u32>,
+}
+
+impl Mesh {
+    /// Number of distinct facets.
+    pub fn facet_count(&self) -> usize {
+        let mut f = self.facets.clone();
+        f.sort_unstable();
+        f.dedup();
+        f.len()
+    }
+
+    /// The three corners of triangle `i`.
+    pub fn corners(&self, i: usize) -> [Vec3; 3] {
+        self.triangles[i].map(|k| self.positions[k as usize])
+    }
+
+    /// Total surface area.
+    pub fn area(&self) -> f32 {
+        (0..self.triangles.len())
+            .map(|i| {
+                let [a, b, c] = self.corners(i);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
+    /// Signed volume (positive when the triangles face outward).
+    pub fn volume(&self) -> f32 {
+        (0..self.triangles.len())
+            .map(|i| {
+                let [a, b, c] = self.corners(i);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+}
+
+/// What can be wrong with a shape's parameters.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ShapeError {
+    /// A parameter out of its range.
+    #[error("{field} = {value} is out of range: {why}")]
+    Parameter {
+        /// Which parameter.
+        field: &'static str,
+        /// The value given.
+        value: f32,
+        /// The allowed range.
+        why: &'static str,
+    },
+    /// The planes do not enclose a finite solid.
+    #[error("the facet planes do not enclose a finite solid")]
+    Unbounded,
+}
+
+/// The gem shapes a sequence file can name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Shape {
+    /// A triangular prism: apex edge along z at the top, base at the bottom.
+    Prism {
+        /// Apex angle, degrees (0–180).
+        apex_deg: f32,
+        /// Height from base to apex.
+        #[serde(default = "one")]
+        height: f32,
+        /// Length along z.
+        #[serde(default = "one")]
+        length: f32,
+    },
+    /// A rectangular slab (box), centred, faces perpendicular to the axes.
+    Slab {
+        /// Size along x.
+        width: f32,
+        /// Size along y.
+        height: f32,
+        /// Size along z.
+        depth: f32,
+    },
+    /// A cube of edge `size`.
+    Cube {
+        /// Edge length.
+        #[serde(default = "one")]
+        size: f32,
+    },
+    /// A regular octahedron with vertices at distance `radius` on the axes.
+    Octahedron {
+        /// Centre-to-vertex distance.
+        #[serde(default = "one")]
+        radius: f32,
+    },
+    /// A hexagonal pyramid, base down, apex up.
+    HexPyramid {
+        /// Circumradius of the base hexagon.
+        #[serde(default = "one")]
+        radius: f32,
+        /// Base-to-apex height.
+        #[serde(default = "one")]
+        height: f32,
+    },
+    /// The standard round brilliant (57 facets plus a faceted girdle), diameter 1.
+    Brilliant(#[serde(default)] Brilliant),
+    /// A triangle mesh from a Wavefront OBJ file (path relative to the sequence file).
+    Obj {
+        /// Path to the `.obj` file.
+        path: String,
+    },
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+/// Proportions of a round brilliant, as fractions of the girdle diameter and degrees.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Brilliant {
+    /// Table width as a fraction of the diameter.
+    pub table: f32,
+    /// Crown (bezel) angle, degrees.
+    pub crown_deg: f32,
+    /// Pavilion main angle, degrees.
+    pub pavilion_deg: f32,
+    /// Girdle thickness as a fraction of the diameter.
+    pub girdle: f32,
+    /// Star facet angle, degrees (shallower than the crown).
+    pub star_deg: f32,
+    /// Upper girdle facet angle, degrees (steeper than the crown).
+    pub upper_girdle_deg: f32,
+    /// Lower girdle facet angle, degrees (a little steeper than the pavilion).
+    pub lower_girdle_deg: f32,
+    /// Number of flat facets around the girdle.
+    pub girdle_facets: u32,
+}
+
+impl Default for Brilliant {
+    /// Tolkowsky-like proportions: table 56 %, crown 34.5°, pavilion 40.75°.
+    fn default() -> Self {
+        Brilliant {
+            table: 0.56,
+            crown_deg: 34.5,
+            pavilion_deg: 40.75,
+            girdle: 0.03,
+            star_deg: 22.0,
+            upper_girdle_deg: 42.0,
+            lower_girdle_deg: 42.0,
+            girdle_facets: 32,
+        }
+    }
+}
+
+/// A half-space `n · x ≤ d` and the facet id it becomes.
+#[derive(Clone, Copy, Debug)]
+struct Plane {
+    n: DVec3,
+    d: f64,
+    facet: u32,
+}
+
+impl Plane {
+    fn through(n: DVec3, p: DVec3, facet: u32) -> Plane {
+        let n = n.normalize();
+        Plane {
+            n,
+            d: n.dot(p),
+            facet,
+        }
+    }
+}
+
+const EPS: f64 = 1e-9;
+
+/// Intersects half-spaces into a closed convex mesh.
+fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
+    const L: f64 = 1e4;
+    const BOX: u32 = u32::MAX;
+    let c = |x: f64, y: f64, z: f64| DVec3::new(x * L, y * L, z * L);
+    // The starting box, faces counter-clockwise from outside.
+    let mut faces: Vec<(u32, Vec<DVec3>)> = vec![
+        (
+            BOX,
+            vec![
+                c(1., -1., -1.),
+                c(1., 1., -1.),
+                c(1., 1., 1.),
+                c(1., -1., 1.),
+            ],
+        ),
+        (
+            BOX,
+            vec![
+                c(-1., -1., -1.),
+                c(-1., -1., 1.),
+                c(-1., 1., 1.),
+                c(-1., 1., -1.),
+            ],
+        ),
+        (
+            BOX,
+            vec![
+                c(-1., 1., -1.),
+                c(-1., 1., 1.),
+                c(1., 1., 1.),
+                c(1., 1., -1.),
+            ],
+        ),
+        (
+            BOX,
+            vec![
+                c(-1., -1., -1.),
+                c(1., -1., -1.),
+                c(1., -1., 1.),
+                c(-1., -1., 1.),
+            ],
+        ),
+        (
+            BOX,
+            vec![
+                c(-1., -1., 1.),
+                c(1., -1., 1.),
+                c(1., 1., 1.),
+                c(-1., 1., 1.),
+            ],
+        ),
+        (
+            BOX,
+            vec![
+                c(-1., -1., -1.),
+                c(-1., 1., -1.),
+                c(1., 1., -1.),
+                c(1., -1., -1.),
+            ],
+        ),
+    ];
+    for p in planes {
+        let cuts = faces
+            .iter()
+            .any(|(_, f)| f.iter().any(|v| p.n.dot(*v) - p.d > EPS));
+        if !cuts {
+            continue;
+        }
+        let mut cap: Vec<DVec3> = Vec::new();
+        let mut next = Vec::with_capacity(faces.len() + 1);
+        for (id, poly) in faces {
+            let mut out = Vec::with_capacity(poly.len() + 1);
+            for i in 0..poly.len() {
+                let a = poly[i];
+                let b = poly[(i + 1) % poly.len()];
+                let da = p.n.dot(a) - p.d;
+                let db = p.n.dot(b) - p.d;
+                if da <= EPS {
+                    out.push(a);
+                    if da.abs() <= EPS {
+                        cap.push(a);
+                    }
+                }
+                if (da < -EPS && db > EPS) || (da > EPS && db < -EPS) {
+                    let x = a + (b - a) * (da / (da - db));
+                    out.push(x);
+                    cap.push(x);
+                }
+            }
+            if out.len() >= 3 {
+                next.push((id, out));
+            }
+        }
+        faces = next;
+        let cap = order_polygon(cap, p.n);
+        if cap.len() >= 3 {
+            faces.push((p.facet, cap));
+        }
+    }
+    if faces.iter().any(|(id, _)| *id == BOX) || faces.is_empty() {
+        return Err(ShapeError::Unbounded);
+    }
+    Ok(triangulate(&faces))
+}
+
+/// Sorts coplanar points counter-clockwise around `n` and merges duplicates.
+fn order_polygon(mut pts: Vec<DVec3>, n: DVec3) -> Vec<DVec3> {
+    if pts.len() < 3 {
+        return pts;
+    }
+    let centre = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let u = n.any_orthonormal_vector();
+    let v = n.cross(u);
+    pts.sort_by(|a, b| {
+        let (da, db) = (*a - centre, *b - centre);
+        da.dot(v)
+            .atan2(da.dot(u))
+            .total_cmp(&db.dot(v).atan2(db.dot(u)))
+    });
+    let mut out: Vec<DVec3> = Vec::with_capacity(pts.len());
+    for p in pts {
+        if out.last().is_none_or(|q: &DVec3| q.distance(p) > 1e-7) {
+            out.push(p);
+        }
+    }
+    while out.len() > 1 && out[0].distance(out[out.len() - 1]) <= 1e-7 {
+        out.pop();
+    }
+    out
+}
+
+fn triangulate(faces: &[(u32, Vec<DVec3>)]) -> Mesh {
+    let mut mesh = Mesh::default();
+    let index = |mesh: &mut Mesh, p: DVec3| -> u32 {
+        let p = p.as_vec3();
+        if let Some(i) = mesh.positions.iter().position(|q| q.distance(p) < 1e-6) {
+            return i as u32;
+        }
+        mesh.positions.push(p);
+        (mesh.positions.len() - 1) as u32
+    };
+    for (facet, poly) in faces {
+        let ids: Vec<u32> = poly.iter().map(|p| index(&mut mesh, *p)).collect();
+        for k in 1..ids.len() - 1 {
+            let t = [ids[0], ids[k], ids[k + 1]];
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                mesh.triangles.push(t);
+                mesh.facets.push(*facet);
+            }
+        }
+    }
+    mesh
+}
+
+fn check(field: &'static str, value: f32, ok: bool, why: &'static str) -> Result<(), ShapeError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ShapeError::Parameter { field, value, why })
+    }
+}
+
+fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
+    check(field, v, v > 0.0, "must be positive")?;
+    Ok(v as f64)
+}
+
+fn box_planes(hx: f64, hy: f64, hz: f64) -> Vec<Plane> {
+    let axes = [DVec3::X, DVec3::Y, DVec3::Z];
+    let h = [hx, hy, hz];
+    let mut out = Vec::new();
+    for (k, a) in axes.iter().enumerate() {
+        for s in [1.0, -1.0] {
+            out.push(Plane {
+                n: *a * s,
+                d: h[k],
+                facet: out.len() as u32,
+            });
+        }
+    }
+    out
+}
+
+/// Builds a gem shape's mesh (OBJ files are loaded by [`crate::obj`], not here).
+pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
+    let planes = match shape {
+        Shape::Prism {
+            apex_deg,
+            height,
+            length,
+        } => {
+            check(
+                "apex_deg",
+                *apex_deg,
+                *apex_deg > 0.0 && *apex_deg < 180.0,
+                "0 < apex < 180°",
+            )?;
+            let (h, l) = (positive("height", *height)?, positive("length", *length)?);
+            let half = (*apex_deg as f64 / 2.0).to_radians();
+            let apex = DVec3::new(0.0, h / 2.0, 0.0);
+            vec![
+                Plane::through(DVec3::new(-half.cos(), half.sin(), 0.0), apex, 0),
+                Plane::through(DVec3::new(half.cos(), half.sin(), 0.0), apex, 1),
+                Plane::through(-DVec3::Y, DVec3::new(0.0, -h / 2.0, 0.0), 2),
+                Plane::through(DVec3::Z, DVec3::new(0.0, 0.0, l / 2.0), 3),
+                Plane::through(-DVec3::Z, DVec3::new(0.0, 0.0, -l / 2.0), 4),
+            ]
+        }
+        Shape::Slab {
+            width,
+            height,
+            depth,
+        } => box_planes(
+            positive("width", *width)? / 2.0,
+            positive("height", *height)? / 2.0,
+            positive("depth", *depth)? / 2.0,
+        ),
+        Shape::Cube { size } => {
+            let h = positive("size", *size)? / 2.0;
+            box_planes(h, h, h)
+        }
+        Shape::Octahedron { radius } => {
+            let r = positive("radius", *radius)?;
+            let mut out = Vec::new();
+            for sx in [1.0, -1.0] {
+                for sy in [1.0, -1.0] {
+                    for sz in [1.0, -1.0] {
+                        out.push(Plane::through(
+                            DVec3::new(sx, sy, sz),
+                            DVec3::new(sx * r, 0.0, 0.0),
+                            out.len() as u32,
+                        ));
+                    }
+                }
+            }
+            out
+        }
+        Shape::HexPyramid { radius, height } => {
+            let (r, h) = (positive("radius", *radius)?, positive("height", *height)?);
+            let apothem = r * (PI / 6.0).cos();
+            let apex = DVec3::new(0.0, h / 2.0, 0.0);
+            let mut out = vec![Plane::through(-DVec3::Y, -apex, 0)];
+            for k in 0..6 {
+                // Side faces face the edge midpoints of the hexagon (vertices at 0°, 60°, …).
+                let phi = PI / 6.0 + k as f64 * PI / 3.0;
+                let foot = DVec3::new(apothem * phi.cos(), -h / 2.0, apothem * phi.sin());
+                let slope = (apex - foot).normalize();
+                let tangent = DVec3::new(-phi.sin(), 0.0, phi.cos());
+                let n = slope.cross(tangent).normalize();
+                let n = if n.dot(foot) < 0.0 { -n } else { n };
+                out.push(Plane::through(n, apex, k + 1));
+            }
+            out
+        }
+        Shape::Brilliant(b) => brilliant_planes(b)?,
+        Shape::Obj { .. } => return Err(ShapeError::Unbounded),
+    };
+    convex_from_planes(&planes)
+}
+
+/// Facet ids of a brilliant: 0 table, 1–8 stars, 9–16 bezels, 17–32 upper girdles,
+/// 33–40 pavilion mains, 41–56 lower girdles, 100+ girdle facets.
+pub const BRILLIANT_GIRDLE_FACET_BASE: u32 = 100;
+
+fn brilliant_planes(b: &Brilliant) -> Result<Vec<Plane>, ShapeError> {
+    check(
+        "table",
+        b.table,
+        b.table > 0.2 && b.table < 0.9,
+        "0.2 < table < 0.9",
+    )?;
+    let angle = |f: &'static str, v: f32| {
+        check(f, v, v > 5.0 && v < 75.0, "5° < angle < 75°").map(|_| (v as f64).to_radians())
+    };
+    let crown = angle("crown_deg", b.crown_deg)?;
+    let pav = angle("pavilion_deg", b.pavilion_deg)?;
+    let star = angle("star_deg", b.star_deg)?;
+    let ug = angle("upper_girdle_deg", b.upper_girdle_deg)?;
+    let lg = angle("lower_girdle_deg", b.lower_girdle_deg)?;
+    check(
+        "girdle",
+        b.girdle,
+        b.girdle >= 0.0 && b.girdle < 0.2,
+        "0 ≤ girdle < 0.2",
+    )?;
+    check(
+        "girdle_facets",
+        b.girdle_facets as f32,
+        b.girdle_facets >= 16 && b.girdle_facets <= 256,
+        "16 to 256",
+    )?;
+    let r = 0.5;
+    let g = b.girdle as f64 / 2.0;
+    let t = b.table as f64 / 2.0;
+    let y_table = g + (r - t) * crown.tan();
+    let at = |phi: f64, radius: f64, y: f64| DVec3::new(radius * phi.cos(), y, radius * phi.sin());
+    let tilted = |phi: f64, tilt: f64, up: f64| {
+        DVec3::new(
+            tilt.sin() * phi.cos(),
+            up * tilt.cos(),
+            tilt.sin() * phi.sin(),
+        )
+    };
+    let mut planes = vec![Plane::through(DVec3::Y, DVec3::new(0.0, y_table, 0.0), 0)];
+    let eighth = PI / 4.0;
+    for k in 0..8 {
+        let phi = k as f64 * eighth;
+        let mid = phi + eighth / 2.0;
+        // Stars: their bases make the table's octagon; set a hair inside the bezel's reach
+        // so a bezel's top corner meets the stars just below the table, not in a sliver.
+        let star_apothem = t * (eighth / 2.0).cos() * 0.999;
+        planes.push(Plane::through(
+            tilted(mid, star, 1.0),
+            at(mid, star_apothem, y_table),
+            1 + k,
+        ));
+        planes.push(Plane::through(
+            tilted(phi, crown, 1.0),
+            at(phi, r, g),
+            9 + k,
+        ));
+        planes.push(Plane::through(
+            tilted(phi, pav, -1.0),
+            at(phi, r, -g),
+            33 + k,
+        ));
+        for (s, side) in [(-1.0, 0), (1.0, 1)] {
+            let psi = mid + s * eighth / 4.0;
+            planes.push(Plane::through(
+                tilted(psi, ug, 1.0),
+                at(psi, r, g),
+                17 + 2 * k + side,
+            ));
+            planes.push(Plane::through(
+                tilted(psi, lg, -1.0),
+                at(psi, r, -g),
+                41 + 2 * k + side,
+            ));
+        }
+    }
+    let n = b.girdle_facets;
+    for k in 0..n {
+        let phi = k as f64 * 2.0 * PI / n as f64;
+        planes.push(Plane::through(
+            DVec3::new(phi.cos(), 0.0, phi.sin()),
+            at(phi, r, 0.0),
+            BRILLIANT_GIRDLE_FACET_BASE + k,
+        ));
+    }
+    Ok(planes)
+}
+
+/// The emitter shapes of area lights. Flat emitters lie in their local xy plane and emit
+/// toward local −z (aim them like a camera); a sphere emits outward.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum EmitterShape {
+    /// A `width` × `height` rectangle.
+    Rect {
+        /// Size along local x.
+        width: f32,
+        /// Size along local y.
+        height: f32,
+    },
+    /// A disk of `radius` (tessellated into 48 segments).
+    Disk {
+        /// Radius.
+        radius: f32,
+    },
+    /// A sphere of `radius` (an icosphere with 320 faces).
+    Sphere {
+        /// Radius.
+        radius: f32,
+    },
+}
+
+/// Builds an emitter's mesh; triangles face the direction of emission.
+pub fn emitter_mesh(shape: &EmitterShape) -> Result<Mesh, ShapeError> {
+    let mut m = Mesh::default();
+    match shape {
+        EmitterShape::Rect { width, height } => {
+            let (w, h) = (
+                positive("width", *width)? as f32,
+                positive("height", *height)? as f32,
+            );
+            let (x, y) = (w / 2.0, h / 2.0);
+            m.positions = vec![
+                Vec3::new(-x, -y, 0.0),
+                Vec3::new(-x, y, 0.0),
+                Vec3::new(x, y, 0.0),
+                Vec3::new(x, -y, 0.0),
+            ];
+            // Counter-clockwise seen from −z.
+            m.triangles = vec![[0, 1, 2], [0, 2, 3]];
+            m.facets = vec![0, 0];
+        }
+        EmitterShape::Disk { radius } => {
+            let r = positive("radius", *radius)? as f32;
+            const SEG: u32 = 48;
+            m.positions.push(Vec3::ZERO);
+            for k in 0..SEG {
+                let a = k as f32 / SEG as f32 * std::f32::consts::TAU;
+                m.positions.push(Vec3::new(r * a.cos(), r * a.sin(), 0.0));
+            }
+            for k in 0..SEG {
+                let (a, b) = (1 + k, 1 + (k + 1) % SEG);
+                m.triangles.push([0, b, a]);
+                m.facets.push(0);
+            }
+        }
+        EmitterShape::Sphere { radius } => {
+            let r = positive("radius", *radius)? as f32;
+            m = icosphere(2);
+            for p in &mut m.positions {
+                *p *= r;
+            }
+        }
+    }
+    Ok(m)
+}
+
+/// A unit icosphere subdivided `levels` times, outward-facing.
+fn icosphere(levels: u32) -> Mesh {
+    let t = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut pos: Vec<Vec3> = [
+        (-1., t, 0.),
+        (1., t, 0.),
+        (-1., -t, 0.),
+        (1., -t, 0.),
+        (0., -1., t),
+        (0., 1., t),
+        (0., -1., -t),
+        (0., 1., -t),
+        (t, 0., -1.),
+        (t, 0., 1.),
+        (-t, 0., -1.),
+        (-t, 0., 1.),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let mut tris: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut cache = std::collections::HashMap::new();
+        let mut mid = |a: u32, b: u32, pos: &mut Vec<Vec3>| -> u32 {
+            *cache.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                pos.push(((pos[a as usize] + pos[b as usize]) / 2.0).normalize());
+                (pos.len() - 1) as u32
+            })
+        };
+        let mut next = Vec::with_capacity(tris.len() * 4);
+        for [a, b, c] in tris {
+            let (ab, bc, ca) = (
+                mid(a, b, &mut pos),
+                mid(b, c, &mut pos),
+                mid(c, a, &mut pos),
+            );
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        tris = next;
+    }
+    Mesh {
+        facets: vec![0; tris.len()],
+        positions: pos,
+        triangles: tris,
+    }
+}

@@ -1,0 +1,530 @@
+//! The dispersive Whitted tracer (Sun et al. §4, Figs. 4 and 5).
+//!
+//! One camera sample starts one white ray whose throughput is a smooth spectrum. Rays are
+//! kept on two explicit stacks rather than in recursion: white rays, and the monochromatic
+//! rays that splits create. At a dielectric both Fresnel branches are followed (total
+//! internal reflection takes the whole weight); mirrors reflect; diffuse surfaces are lit
+//! directly by the area lights with stratified shadow rays; emitters and the background are
+//! seen directly or through specular chains.
+//!
+//! **Split once.** A white ray that meets a dispersive dielectric splits: its reflection
+//! stays one white ray, weighted by the exact Fresnel reflectance at every grid wavelength;
+//! its refraction becomes N stratum rays over 380–780 nm (the paper's fixed centres in
+//! `Uniform` mode, one jitter per pixel sample shared by all strata in `Stratified` mode),
+//! each refracted with n(λ_k) and standing for a band of Δλ = 400 nm / N, plus one line ray
+//! per distinct spike wavelength of the scene's emitters. A monochromatic ray never splits
+//! again. Smooth emission is estimated only by white and stratum rays, lines only by line
+//! rays, so nothing is counted twice and a sodium lamp seen through a diamond shows exactly
+//! its two lines.
+//!
+//! The result of a sample is the XYZ of the composite spectrum it returns, accumulated as it
+//! is found: a smooth product integrated against the CMFs for white rays, `w · cmf(λ)` for
+//! each monochromatic contribution. No allocation happens per ray: the stacks live in a
+//! per-thread [`Scratch`], and the mono rays of one split sit next to each other on their
+//! stack, ready to be traced as a wavelength bundle.
+
+use std::f32::consts::PI;
+
+use glam::Vec3;
+
+use crate::colour::{cmf, xyz_smooth_product};
+use crate::dispersion::IndexModel;
+use crate::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
+use crate::optics::{fresnel_dielectric, reflect, refract};
+use crate::sampler::{Purpose, Sampler};
+use crate::sequence::{TracerSettings, WavelengthMode};
+use crate::spectrum::Smooth;
+use crate::stats::Counters;
+
+/// A white (polychromatic) ray and its spectral throughput.
+#[derive(Clone, Copy)]
+struct WhiteRay {
+    o: Vec3,
+    d: Vec3,
+    depth: u32,
+    throughput: Smooth,
+}
+
+/// What a monochromatic ray estimates.
+#[derive(Clone, Copy, PartialEq)]
+enum Mono {
+    /// A stratum ray: the smooth part over a band of this width (nm).
+    Band(f32),
+    /// A line ray: the emitters' line with this index in `FrameScene::lines`.
+    Line(u32),
+}
+
+/// A monochromatic ray.
+#[derive(Clone, Copy)]
+struct MonoRay {
+    o: Vec3,
+    d: Vec3,
+    depth: u32,
+    lambda: f32,
+    kind: Mono,
+    throughput: f32,
+}
+
+/// Per-thread ray stacks, reused across samples.
+#[derive(Default)]
+pub struct Scratch {
+    white: Vec<WhiteRay>,
+    mono: Vec<MonoRay>,
+}
+
+/// The result of one camera sample.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SampleValue {
+    /// CIE XYZ.
+    pub xyz: Vec3,
+    /// Split events in this sample's tree.
+    pub splits: u32,
+    /// Whether the camera ray hit anything.
+    pub hit: bool,
+}
+
+/// The state of one camera sample's ray tree.
+struct Walk<'w> {
+    sampler: &'w mut Sampler,
+    scratch: &'w mut Scratch,
+    n: &'w mut Counters,
+    out: SampleValue,
+    /// Stratum jitter shared by every split of this sample.
+    jitter: f32,
+}
+
+/// Traces camera samples through one frame scene.
+pub struct Tracer<'a> {
+    scene: &'a FrameScene,
+    settings: &'a TracerSettings,
+    band: f32,
+}
+
+impl<'a> Tracer<'a> {
+    /// A tracer for `scene` with `settings`.
+    pub fn new(scene: &'a FrameScene, settings: &'a TracerSettings) -> Tracer<'a> {
+        Tracer {
+            scene,
+            settings,
+            band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
+        }
+    }
+
+    /// The camera ray through image position (`x`, `y`) in pixels, top-left origin.
+    pub fn camera_ray(
+        &self,
+        x: f32,
+        y: f32,
+        width: u32,
+        height: u32,
+        sampler: &Sampler,
+    ) -> (Vec3, Vec3) {
+        let c = &self.scene.camera;
+        let sx = (2.0 * x / width as f32 - 1.0) * c.tan_half * c.aspect;
+        let sy = (1.0 - 2.0 * y / height as f32) * c.tan_half;
+        let d = (c.forward + sx * c.right + sy * c.up).normalize();
+        if c.aperture <= 0.0 {
+            return (c.origin, d);
+        }
+        // Thin lens: every ray through the pixel meets at the focus plane.
+        let focus = c.origin + d * (c.focus / d.dot(c.forward));
+        let r = c.aperture * sampler.get(Purpose::Lens, 0).sqrt();
+        let a = 2.0 * PI * sampler.get(Purpose::Lens, 1);
+        let o = c.origin + r * (a.cos() * c.right + a.sin() * c.up);
+        (o, (focus - o).normalize())
+    }
+
+    /// Traces one camera sample from `o` along `d`.
+    pub fn trace(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        sampler: &mut Sampler,
+        scratch: &mut Scratch,
+        n: &mut Counters,
+    ) -> SampleValue {
+        n.camera_rays += 1;
+        scratch.white.clear();
+        scratch.mono.clear();
+        let jitter = match self.settings.wavelength_mode {
+            WavelengthMode::Uniform => 0.5,
+            WavelengthMode::Stratified => sampler.get(Purpose::Wavelength, 0),
+        };
+        let mut w = Walk {
+            sampler,
+            scratch,
+            n,
+            out: SampleValue::default(),
+            jitter,
+        };
+        // The camera ray itself, then the white and the monochromatic stacks.
+        self.white_ray(
+            WhiteRay {
+                o,
+                d,
+                depth: 0,
+                throughput: Smooth::constant(1.0),
+            },
+            &mut w,
+            true,
+        );
+        while let Some(r) = w.scratch.white.pop() {
+            self.white_ray(r, &mut w, false);
+        }
+        while let Some(r) = w.scratch.mono.pop() {
+            self.mono_ray(r, &mut w);
+        }
+        let mut out = w.out;
+        if !out.xyz.is_finite() {
+            w.n.nan_samples += 1;
+            out.xyz = Vec3::ZERO;
+        }
+        out
+    }
+
+    fn white_ray(&self, r: WhiteRay, w: &mut Walk, camera: bool) {
+        let s = self.scene;
+        w.n.rays += 1;
+        let Some((t, id)) = s.intersect(r.o, r.d) else {
+            w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
+            return;
+        };
+        w.out.hit |= camera;
+        let prim = s.prims[id];
+        let p = r.o + t * r.d;
+        let entering = r.d.dot(prim.normal) < 0.0;
+        // The normal on the side the ray arrives from.
+        let ns = if entering { prim.normal } else { -prim.normal };
+        match &s.surfaces[prim.surface as usize] {
+            Surface::Emitter { light } => {
+                if entering {
+                    w.out.xyz += white_emission(
+                        &s.lights[*light as usize].emission,
+                        &r.throughput,
+                        &s.lines,
+                    );
+                }
+            }
+            Surface::Mirror { reflectance } => {
+                let tp = r.throughput.mul(reflectance);
+                self.push_white(
+                    w,
+                    Bounce {
+                        p,
+                        ns,
+                        d: reflect(r.d, ns),
+                        depth: r.depth,
+                    },
+                    tp,
+                );
+            }
+            Surface::Diffuse { albedo } => {
+                let tp = r.throughput.mul(albedo);
+                for (j, e) in s.lights.iter().enumerate() {
+                    let g = self.direct(p, ns, j, w);
+                    if g > 0.0 {
+                        w.out.xyz += g * white_emission(&e.emission, &tp, &s.lines);
+                    }
+                }
+            }
+            Surface::Dielectric {
+                model,
+                disperses,
+                n_const,
+                n_grid,
+                absorption,
+            } => {
+                let mut tp = r.throughput;
+                if !entering {
+                    if let Some(a) = absorption {
+                        for (v, k) in tp.0.iter_mut().zip(a.0.iter()) {
+                            *v *= (-k * t).exp();
+                        }
+                    }
+                }
+                let cos_i = -r.d.dot(ns);
+                let refl = Bounce {
+                    p,
+                    ns,
+                    d: reflect(r.d, ns),
+                    depth: r.depth,
+                };
+                if *disperses {
+                    let hit = SplitAt {
+                        p,
+                        d: r.d,
+                        ns,
+                        cos_i,
+                        entering,
+                        depth: r.depth,
+                    };
+                    self.split(&hit, &tp, model, n_grid, w);
+                    return;
+                }
+                let eta = if entering { 1.0 / n_const } else { *n_const };
+                match refract(r.d, ns, eta) {
+                    None => {
+                        w.n.tir += 1;
+                        self.push_white(w, refl, tp);
+                    }
+                    Some((dt, _)) => {
+                        let f = fresnel_dielectric(cos_i, eta);
+                        self.push_white(w, refl, tp.scale(f));
+                        self.push_white(w, Bounce { d: dt, ..refl }, tp.scale(1.0 - f));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Splits a white ray at a dispersive surface.
+    fn split(&self, h: &SplitAt, tp: &Smooth, model: &IndexModel, n_grid: &Smooth, w: &mut Walk) {
+        w.n.splits += 1;
+        w.out.splits += 1;
+        // Reflection: one white ray with the exact Fresnel reflectance per wavelength.
+        let mut refl = *tp;
+        for (v, &ni) in refl.0.iter_mut().zip(n_grid.0.iter()) {
+            *v *= fresnel_dielectric(h.cos_i, if h.entering { 1.0 / ni } else { ni });
+        }
+        self.push_white(
+            w,
+            Bounce {
+                p: h.p,
+                ns: h.ns,
+                d: reflect(h.d, h.ns),
+                depth: h.depth,
+            },
+            refl,
+        );
+        // Refraction: stratum rays, then one line ray per distinct line.
+        let s = self.scene;
+        if h.depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += 1;
+            return;
+        }
+        let spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
+            let ior = model.n(lambda as f64) as f32;
+            let eta = if h.entering { 1.0 / ior } else { ior };
+            let Some((dt, _)) = refract(h.d, h.ns, eta) else {
+                w.n.tir += 1;
+                return;
+            };
+            let weight = tp.eval(lambda) * (1.0 - fresnel_dielectric(h.cos_i, eta));
+            w.n.mono_rays += 1;
+            if let Mono::Line(_) = kind {
+                w.n.line_rays += 1;
+            }
+            if weight < self.settings.min_throughput {
+                w.n.cut_weight += 1;
+                return;
+            }
+            w.scratch.mono.push(MonoRay {
+                o: h.p - h.ns * s.eps,
+                d: dt,
+                depth: h.depth + 1,
+                lambda,
+                kind,
+                throughput: weight,
+            });
+        };
+        if s.has_smooth_emission {
+            for k in 0..self.settings.wavelengths {
+                let lambda = STRATA_NM.0 + (k as f32 + w.jitter) * self.band;
+                spawn(lambda, Mono::Band(self.band), w);
+            }
+        }
+        for (i, &l) in s.lines.iter().enumerate() {
+            spawn(l, Mono::Line(i as u32), w);
+        }
+    }
+
+    /// Queues a white ray leaving `b.p` along `b.d`, unless the depth limit or the
+    /// throughput cut-off ends it.
+    #[inline]
+    fn push_white(&self, w: &mut Walk, b: Bounce, tp: Smooth) {
+        if b.depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += 1;
+            return;
+        }
+        if tp.max() < self.settings.min_throughput {
+            w.n.cut_weight += 1;
+            return;
+        }
+        w.scratch.white.push(WhiteRay {
+            o: b.origin(self.scene.eps),
+            d: b.d,
+            depth: b.depth + 1,
+            throughput: tp,
+        });
+    }
+
+    #[inline]
+    fn push_mono(&self, w: &mut Walk, r: &MonoRay, b: Bounce, weight: f32) {
+        if b.depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += 1;
+            return;
+        }
+        if weight < self.settings.min_throughput {
+            w.n.cut_weight += 1;
+            return;
+        }
+        w.scratch.mono.push(MonoRay {
+            o: b.origin(self.scene.eps),
+            d: b.d,
+            depth: b.depth + 1,
+            throughput: weight,
+            ..*r
+        });
+    }
+
+    /// What a monochromatic ray sees of an emission: the smooth part over its band, or its line.
+    #[inline]
+    fn mono_emission(&self, e: &Emission, r: &MonoRay) -> f32 {
+        match r.kind {
+            Mono::Band(b) => b * e.smooth.eval(r.lambda),
+            Mono::Line(i) => e.lines[i as usize],
+        }
+    }
+
+    fn mono_ray(&self, r: MonoRay, w: &mut Walk) {
+        let s = self.scene;
+        w.n.rays += 1;
+        w.n.mono_casts += 1;
+        let Some((t, id)) = s.intersect(r.o, r.d) else {
+            w.out.xyz += (r.throughput * self.mono_emission(&s.background, &r)) * cmf(r.lambda);
+            return;
+        };
+        let prim = s.prims[id];
+        let p = r.o + t * r.d;
+        let entering = r.d.dot(prim.normal) < 0.0;
+        let ns = if entering { prim.normal } else { -prim.normal };
+        let refl = Bounce {
+            p,
+            ns,
+            d: reflect(r.d, ns),
+            depth: r.depth,
+        };
+        match &s.surfaces[prim.surface as usize] {
+            Surface::Emitter { light } => {
+                if entering {
+                    let e = &s.lights[*light as usize].emission;
+                    w.out.xyz += (r.throughput * self.mono_emission(e, &r)) * cmf(r.lambda);
+                }
+            }
+            Surface::Mirror { reflectance } => {
+                self.push_mono(w, &r, refl, r.throughput * reflectance.eval(r.lambda));
+            }
+            Surface::Diffuse { albedo } => {
+                let weight = r.throughput * albedo.eval(r.lambda);
+                let mut sum = 0.0;
+                for (j, e) in s.lights.iter().enumerate() {
+                    let g = self.direct(p, ns, j, w);
+                    if g > 0.0 {
+                        sum += g * self.mono_emission(&e.emission, &r);
+                    }
+                }
+                w.out.xyz += (weight * sum) * cmf(r.lambda);
+            }
+            Surface::Dielectric {
+                model, absorption, ..
+            } => {
+                let mut weight = r.throughput;
+                if !entering {
+                    if let Some(a) = absorption {
+                        weight *= (-a.eval(r.lambda) * t).exp();
+                    }
+                }
+                let ior = model.n(r.lambda as f64) as f32;
+                let eta = if entering { 1.0 / ior } else { ior };
+                match refract(r.d, ns, eta) {
+                    None => {
+                        w.n.tir += 1;
+                        self.push_mono(w, &r, refl, weight);
+                    }
+                    Some((dt, _)) => {
+                        let f = fresnel_dielectric(-r.d.dot(ns), eta);
+                        self.push_mono(w, &r, refl, weight * f);
+                        self.push_mono(w, &r, Bounce { d: dt, ..refl }, weight * (1.0 - f));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The direct-lighting factor of light `j` at a Lambertian point: the estimate of
+    /// `(1/π) ∫ V cos θ_p cos θ_l / r² dA` with `shadow_samples` stratified area samples, so
+    /// that reflected radiance = albedo · emitted radiance · factor.
+    fn direct(&self, p: Vec3, ns: Vec3, j: usize, w: &mut Walk) -> f32 {
+        let s = self.scene;
+        let e = &s.lights[j];
+        let m = self.settings.shadow_samples;
+        let o = p + ns * s.eps;
+        let mut g = 0.0;
+        for k in 0..m {
+            let u = (k as f32 + w.sampler.next_light()) / m as f32;
+            let (q, nl) = e.sample(u, w.sampler.next_light(), w.sampler.next_light());
+            let to = q - o;
+            let d2 = to.length_squared();
+            let dist = d2.sqrt();
+            let wn = to / dist;
+            let cos_p = ns.dot(wn);
+            let cos_l = -nl.dot(wn);
+            if cos_p <= 0.0 || cos_l <= 0.0 {
+                continue;
+            }
+            w.n.rays += 1;
+            w.n.shadow_rays += 1;
+            if !s.occluded(o, wn, dist * (1.0 - 1e-4) - s.eps) {
+                g += cos_p * cos_l / d2;
+            }
+        }
+        g * e.area / (m as f32 * PI)
+    }
+}
+
+/// Where a secondary ray leaves from.
+#[derive(Clone, Copy)]
+struct Bounce {
+    p: Vec3,
+    /// Normal on the incident side.
+    ns: Vec3,
+    d: Vec3,
+    /// Depth of the ray that arrived.
+    depth: u32,
+}
+
+impl Bounce {
+    /// The hit point nudged to the side the new ray leaves from.
+    #[inline]
+    fn origin(&self, eps: f32) -> Vec3 {
+        let side = if self.d.dot(self.ns) > 0.0 {
+            self.ns
+        } else {
+            -self.ns
+        };
+        self.p + side * eps
+    }
+}
+
+/// A white ray's hit on a dispersive surface.
+struct SplitAt {
+    p: Vec3,
+    d: Vec3,
+    ns: Vec3,
+    cos_i: f32,
+    entering: bool,
+    depth: u32,
+}
+
+/// XYZ of a white ray's throughput times an emission: the smooth product integrated, plus
+/// each line weighted by the throughput at its wavelength (Eq. 7).
+#[inline]
+fn white_emission(e: &Emission, tp: &Smooth, lines: &[f32]) -> Vec3 {
+    let mut v = xyz_smooth_product(tp, &e.smooth);
+    for (w, &l) in e.lines.iter().zip(lines) {
+        if *w > 0.0 {
+            v += (*w * tp.eval(l)) * cmf(l);
+        }
+    }
+    v
+}

@@ -1,0 +1,226 @@
+//! End-to-end renders of small analytic scenes, checked against numbers from outside the
+//! tracer: white-point chromaticities, the sodium D-line chromaticity, the two-interface
+//! transmittance of a slab, and bit-identity across thread counts.
+
+use gemfire::colour::{chromaticity, xyz};
+use gemfire::illuminant;
+
+use crate::util::{render, scene, xy_of_rgb};
+
+/// A camera looking down −z through an optional slab at a large emitter.
+fn slab_scene(material: &str, mode: &str, spp: u32, emitter: &str, depth: u32) -> String {
+    format!(
+        r#"(
+    name: "slab",
+    output: (resolution: (24, 24)),
+    tracer: (spp: {spp}, wavelengths: 9, wavelength_mode: {mode}, max_depth: {depth}, min_throughput: 0.0),
+    camera: (position: (0, 0, 5), target: (0, 0, 0), fov_deg: 4.0),
+    lights: [(
+        shape: Rect(width: 20, height: 20),
+        emission: (spectrum: {emitter}, strength: Radiance(1.0)),
+        transform: (translation: (0, 0, -3)),
+        target: (0, 0, 10),
+    )],
+    gems: [{material}],
+)"#
+    )
+}
+
+fn slab(index: &str) -> String {
+    format!(
+        r#"(shape: Slab(width: 4, height: 4, depth: 0.5), material: Dielectric(index: {index}))"#
+    )
+}
+
+#[test]
+fn white_light_through_a_dispersive_slab_stays_white_in_both_modes() {
+    let d65 = chromaticity(xyz(&illuminant::d65()));
+    for mode in ["Uniform", "Stratified"] {
+        let (film, rec) = render(
+            &slab_scene(&slab("Preset(\"sf11\")"), mode, 32, "D65", 12),
+            0,
+        );
+        assert!(rec.counters.splits > 0, "{mode}: the slab splits");
+        for p in &film.rgba {
+            let (x, y, _) = xy_of_rgb(*p);
+            assert!(
+                (x - d65.0).abs() < 0.005 && (y - d65.1).abs() < 0.005,
+                "{mode}: ({x}, {y}) vs D65 {d65:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_slab_transmits_the_two_interface_transmittance() {
+    // Incoherent multiple reflections between two interfaces at normal incidence:
+    // T = (1 − R)² Σ R²ᵏ = (1 − R)/(1 + R), R = ((n − 1)/(n + 1))².
+    let n: f32 = 1.5;
+    let r = ((n - 1.0) / (n + 1.0)).powi(2);
+    let want = (1.0 - r) / (1.0 + r);
+    let (open, _) = render(&slab_scene("", "Stratified", 4, "E", 60), 0);
+    let (film, rec) = render(
+        &slab_scene(&slab("Constant(1.5)"), "Stratified", 4, "E", 60),
+        0,
+    );
+    assert_eq!(rec.counters.splits, 0);
+    for (a, b) in film.rgba.iter().zip(&open.rgba) {
+        let (_, _, y) = xy_of_rgb(*a);
+        let (_, _, y0) = xy_of_rgb(*b);
+        let t = y / y0;
+        assert!(
+            (t - want).abs() < 0.01 * want,
+            "transmittance {t} vs {want}"
+        );
+    }
+    // With one bounce allowed the multiple reflections are cut and T = (1 − R)² is lower.
+    let (film, _) = render(
+        &slab_scene(&slab("Constant(1.5)"), "Stratified", 4, "E", 2),
+        0,
+    );
+    let (_, _, y) = xy_of_rgb(film.rgba[0]);
+    let (_, _, y0) = xy_of_rgb(open.rgba[0]);
+    assert!(((y / y0) - (1.0 - r).powi(2)).abs() < 1e-3);
+}
+
+fn brilliant_scene(index: &str) -> String {
+    format!(
+        r#"(
+    name: "fire",
+    output: (resolution: (64, 48)),
+    tracer: (spp: 8, wavelengths: 9, max_depth: 10),
+    camera: (position: (0.0, 1.5, 2.2), target: (0.0, -0.05, 0.0), fov_deg: 22.0),
+    lights: [
+        (shape: Rect(width: 0.9, height: 0.5), emission: (spectrum: D65, strength: Radiance(5.0)),
+         transform: (translation: (-2.0, 2.0, 0.8)), target: (0, 0, 0)),
+        (shape: Rect(width: 0.9, height: 0.5), emission: (spectrum: D65, strength: Radiance(5.0)),
+         transform: (translation: (1.6, 2.0, 1.5)), target: (0, 0, 0)),
+        (shape: Rect(width: 0.9, height: 0.5), emission: (spectrum: D65, strength: Radiance(5.0)),
+         transform: (translation: (0.5, 2.0, -2.0)), target: (0, 0, 0)),
+        (shape: Disk(radius: 0.35), emission: (spectrum: D65, strength: Radiance(6.0)),
+         transform: (translation: (0.0, 3.2, 0.0)), target: (0, 0, 0)),
+    ],
+    gems: [(shape: Brilliant(), material: Dielectric(index: {index}))],
+)"#
+    )
+}
+
+/// Share of lit gem pixels whose chromaticity is at least `min` from D65's, and the
+/// largest distance.
+fn chroma_share(film: &gemfire::film::Film, min: f32) -> (f32, f32, usize) {
+    let d65 = chromaticity(xyz(&illuminant::d65()));
+    let (mut lit, mut coloured, mut max) = (0, 0, 0.0f32);
+    for p in &film.rgba {
+        let (x, y, lum) = xy_of_rgb(*p);
+        if p[3] < 0.99 || lum < 0.05 {
+            continue;
+        }
+        lit += 1;
+        let d = ((x - d65.0).powi(2) + (y - d65.1).powi(2)).sqrt();
+        max = max.max(d);
+        if d >= min {
+            coloured += 1;
+        }
+    }
+    (coloured as f32 / lit.max(1) as f32, max, lit)
+}
+
+#[test]
+fn a_dispersive_diamond_shows_fire_and_a_constant_index_does_not() {
+    let (film, rec) = render(&brilliant_scene("Preset(\"diamond\")"), 0);
+    assert!(rec.counters.splits > 0);
+    assert_eq!(
+        rec.counters.mono_rays,
+        9 * rec.counters.splits,
+        "N stratum rays per split"
+    );
+    let (share, max, lit) = chroma_share(&film, 0.03);
+    assert!(lit > 100, "the stone is lit ({lit} pixels)");
+    // Fire: at least 20 % of the lit pixels are 0.03 or more away from white in xy.
+    eprintln!("fire: {share:.3} of {lit} lit pixels coloured, max xy distance {max:.3}");
+    assert!(share >= 0.20, "coloured share {share}, max distance {max}");
+
+    let (film, rec) = render(&brilliant_scene("Constant(2.417)"), 0);
+    assert_eq!(rec.counters.splits, 0);
+    assert_eq!(rec.counters.mono_rays, 0);
+    let (share, max, lit) = chroma_share(&film, 0.005);
+    assert!(lit > 100);
+    assert_eq!(
+        share, 0.0,
+        "a constant index renders no colour (max distance {max})"
+    );
+}
+
+#[test]
+fn a_sodium_lamp_through_a_prism_shows_only_the_d_lines() {
+    let ron = r#"(
+    name: "sodium",
+    output: (resolution: (48, 32)),
+    tracer: (spp: 4, wavelengths: 9),
+    camera: (position: (0, 0, 4), target: (0, 0, 0), fov_deg: 30.0),
+    lights: [(
+        shape: Rect(width: 3, height: 3),
+        emission: (spectrum: Sodium, strength: Radiance(2.0)),
+        transform: (translation: (-1.4, 0, -3)),
+        target: (0, 0, 5),
+    )],
+    gems: [(
+        shape: Prism(apex_deg: 60, height: 1.2, length: 2),
+        material: Dielectric(index: Preset("sf11")),
+        transform: (rotation_deg: (90, 0, 0)),
+    )],
+)"#;
+    let (film, rec) = render(ron, 0);
+    let c = rec.counters;
+    assert!(c.splits > 0);
+    assert_eq!(
+        c.line_rays,
+        2 * c.splits,
+        "one line ray per D line per split"
+    );
+    assert_eq!(
+        c.mono_rays, c.line_rays,
+        "no smooth light, so no stratum rays"
+    );
+    let mut lit = 0;
+    for p in &film.rgba {
+        let (x, y, lum) = xy_of_rgb(*p);
+        if lum > 1e-3 {
+            lit += 1;
+            assert!(
+                (x - 0.5704).abs() < 0.005 && (y - 0.4290).abs() < 0.005,
+                "lit pixel at ({x}, {y}) is not sodium yellow"
+            );
+        }
+    }
+    assert!(lit > 20, "{lit} lit pixels");
+}
+
+#[test]
+fn a_frame_is_bit_identical_on_one_and_two_threads_and_in_any_frame_order() {
+    let ron = brilliant_scene("Preset(\"diamond\")").replace(
+        "gems: [(shape: Brilliant(), ",
+        "gems: [(shape: Brilliant(), animation: [Turntable(frames_per_revolution: 8)], ",
+    );
+    let encode = |threads: usize, frames: &[u32]| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut s = scene(&ron);
+        let mut last = Vec::new();
+        for &f in frames {
+            let (film, _) = pool.install(|| gemfire::render::render_one(&mut s, f, &|| {}));
+            last = film.encode_exr().unwrap();
+        }
+        last
+    };
+    let one = encode(1, &[3]);
+    assert_eq!(one, encode(2, &[3]), "1 vs 2 threads");
+    assert_eq!(
+        one,
+        encode(2, &[0, 1, 2, 3]),
+        "frame 3 alone vs after 0, 1, 2"
+    );
+    assert_ne!(one, encode(1, &[2]), "another frame differs");
+}

@@ -1,0 +1,201 @@
+//! Sequence files: every file in sequences/ parses, validates and renders; settings
+//! round-trip; malformed files fail with exit code 2 and say where, and write nothing.
+
+use std::path::{Path, PathBuf};
+
+use gemfire::sequence::{parse, to_ron};
+
+use crate::util::{gemfire, scene, tempdir};
+
+fn sequence_files() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_sequence_parses_validates_and_round_trips() {
+    let files = sequence_files();
+    for name in [
+        "turntable.ron",
+        "turntable-hd.ron",
+        "prism.ron",
+        "octahedron-quartz.ron",
+    ] {
+        assert!(
+            files.iter().any(|f| f.ends_with(name)),
+            "sequences/{name} exists"
+        );
+    }
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let spec = parse(&text, &f.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
+        let back = parse(&to_ron(&spec), "round trip").unwrap();
+        assert_eq!(spec, back, "{} round-trips", f.display());
+        let out = gemfire(&["check", f.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            f.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
+fn every_sequence_renders_a_small_frame() {
+    for f in sequence_files() {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let mut spec = parse(&text, "x").unwrap();
+        spec.output.resolution = (24, 16);
+        spec.tracer.spp = 1;
+        let mut s = scene(&to_ron(&spec));
+        let (film, rec) = gemfire::render::render_one(&mut s, 0, &|| {});
+        assert_eq!(film.rgba.len(), 24 * 16);
+        assert_eq!(rec.counters.nan_samples, 0, "{}", f.display());
+        assert!(rec.counters.rays > 0);
+    }
+}
+
+#[test]
+fn the_default_sequence_is_the_turntable_file() {
+    let file = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences/turntable.ron"),
+    )
+    .unwrap();
+    assert_eq!(gemfire::sequence::DEFAULT_SEQUENCE, file);
+}
+
+/// Writes `text` to a file, runs `gemfire render` on it into a fresh directory and returns
+/// the exit code, stderr and whether the output directory was created.
+fn render_file(text: &str) -> (i32, String, bool) {
+    let dir = tempdir();
+    let seq = dir.path().join("bad.ron");
+    std::fs::write(&seq, text).unwrap();
+    let out = dir.path().join("out");
+    let o = gemfire(&[
+        "render",
+        seq.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        out.exists(),
+    )
+}
+
+const GOOD: &str = r#"(
+    name: "t",
+    output: (resolution: (8, 8)),
+    tracer: (spp: 1),
+    camera: (position: (0, 0, 5)),
+    lights: [(shape: Rect(width: 1, height: 1), emission: (spectrum: D65, strength: Radiance(1.0)))],
+    gems: [(shape: Cube(), material: Dielectric(index: Preset("diamond")))],
+)"#;
+
+#[test]
+fn the_good_file_renders() {
+    let (code, err, wrote) = render_file(GOOD);
+    assert_eq!(code, 0, "{err}");
+    assert!(wrote);
+}
+
+#[test]
+fn a_typo_a_wrong_type_or_a_missing_field_names_the_line_and_column() {
+    let cases = [
+        // A typo in an optional field.
+        (GOOD.replace("spp: 1", "sp: 1"), "bad.ron:4:14:", "`sp`"),
+        // A wrong type.
+        (
+            GOOD.replace("spp: 1", "spp: \"many\""),
+            "bad.ron:4:",
+            "integer",
+        ),
+        // A missing required field.
+        (
+            GOOD.replace("camera: (position: (0, 0, 5)),", "camera: (fov_deg: 30),"),
+            "bad.ron:5:",
+            "position",
+        ),
+        // A syntax error.
+        (
+            GOOD.replace("name: \"t\",", "name: \"t\""),
+            "bad.ron:3:",
+            "",
+        ),
+        // An unknown preset is a value error naming the field.
+        (
+            GOOD.replace("\"diamond\"", "\"diamant\""),
+            "gems[0].material.index",
+            "diamant",
+        ),
+    ];
+    for (text, place, what) in cases {
+        let (code, err, wrote) = render_file(&text);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(place), "{place:?} not in {err}");
+        assert!(err.contains(what), "{what:?} not in {err}");
+        assert!(!wrote, "nothing is written for an invalid file");
+    }
+}
+
+#[test]
+fn invalid_values_name_their_field() {
+    let cases = [
+        (GOOD.replace("spp: 1", "spp: 0"), "tracer.spp"),
+        (
+            GOOD.replace("tracer: (spp: 1)", "tracer: (spp: 1, wavelengths: 0)"),
+            "tracer.wavelengths",
+        ),
+        (
+            GOOD.replace("Rect(width: 1, height: 1)", "Rect(width: 0, height: 1)"),
+            "lights[0].shape",
+        ),
+        (
+            GOOD.replace(
+                "camera: (position: (0, 0, 5))",
+                "camera: (position: (0, 0, 5), fov_deg: 0)",
+            ),
+            "camera.fov_deg",
+        ),
+        (
+            GOOD.replace("position: (0, 0, 5)", "position: (0, NaN, 5)"),
+            "camera.position",
+        ),
+        (
+            GOOD.replace("Radiance(1.0)", "Radiance(NaN)"),
+            "lights[0].emission.strength",
+        ),
+        (GOOD.replace("Cube()", "Cube(size: -1)"), "gems[0].shape"),
+        (GOOD.replace("(8, 8)", "(0, 8)"), "output.resolution"),
+        (
+            GOOD.replace("Preset(\"diamond\")", "Constant(0.5)"),
+            "gems[0].material.index",
+        ),
+        (
+            GOOD.replace(
+                "Preset(\"diamond\")",
+                "Sellmeier(a: 1, terms: [(1.0, 0.25)])",
+            ),
+            "gems[0].material.index",
+        ),
+        (
+            GOOD.replace("D65", "Lines([(300, 1)])"),
+            "lights[0].emission.spectrum",
+        ),
+    ];
+    for (text, field) in cases {
+        let (code, err, wrote) = render_file(&text);
+        assert_eq!(code, 2, "{field}: {err}");
+        assert!(err.contains(field), "{field:?} not in {err}");
+        assert!(err.contains("bad.ron"), "the file is named: {err}");
+        assert!(!wrote);
+    }
+}
