@@ -10,8 +10,8 @@ use std::time::Duration;
 
 use glam::{Vec3, Vec3A};
 use hecs::World;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
-use obvhs::cwbvh::CwBvh;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
@@ -140,7 +140,7 @@ pub struct Prim {
 
 /// One frame, flattened for the tracer.
 pub struct FrameScene {
-    bvh: Option<CwBvh>,
+    bvh: Option<Bvh2>,
     tris: Vec<RtTriangle>,
     /// Per-triangle normal and surface, in BVH order.
     pub prims: Vec<Prim>,
@@ -191,6 +191,17 @@ impl FrameScene {
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.tris.len()
+    }
+}
+
+/// BVH build settings. A gem is a few hundred triangles, so the build costs tens of
+/// microseconds and the BVH is rebuilt every frame. On the brilliant a BVH2 with up to 3
+/// triangles per leaf traced closest hits 17 % faster than obvhs's CWBVH (152 vs 184 ns per
+/// ray, BENCHMARKS.md), so the flat frame scene uses the BVH2.
+fn bvh_params() -> BvhBuildParams {
+    BvhBuildParams {
+        max_prims_per_leaf: 3,
+        ..BvhBuildParams::medium_build()
     }
 }
 
@@ -333,11 +344,7 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
     } else {
-        let bvh = build_cwbvh_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
+        let bvh = build_bvh2_from_tris(&tris, bvh_params(), &mut Duration::default());
         let rt: Vec<RtTriangle> = bvh
             .primitive_indices
             .iter()

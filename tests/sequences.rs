@@ -199,3 +199,18 @@ fn invalid_values_name_their_field() {
         assert!(!wrote);
     }
 }
+
+#[test]
+fn the_example_in_the_format_reference_is_valid() {
+    let doc = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/sequence-format.md"),
+    )
+    .unwrap();
+    let start = doc.find("```ron\n").expect("an example") + 7;
+    let end = start + doc[start..].find("```").unwrap();
+    let mut spec = scene(&doc[start..end]).spec;
+    spec.output.resolution = (16, 16);
+    spec.tracer.spp = 1;
+    let (_, rec) = gemfire::render::render_one(&mut scene(&to_ron(&spec)), 0, &|| {});
+    assert!(rec.counters.splits > 0);
+}
