@@ -125,6 +125,7 @@ impl Default for TracerSettings {
 
 /// A spectrum as written in a sequence file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum SpectrumSpec {
     /// CIE D65 daylight.
     D65,
@@ -231,6 +232,7 @@ pub struct Key {
 /// Animation attached to an entity. Systems run them in a fixed order each frame:
 /// keyframes, then turntable, then orbit, then aiming.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum AnimationSpec {
     /// Rotation about an axis through the entity's origin.
     Turntable {
@@ -406,6 +408,7 @@ impl IndexSpec {
 
 /// A material as written in a file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum MaterialSpec {
     /// A transparent dielectric; Fresnel reflection and refraction.
     Dielectric {

@@ -214,3 +214,63 @@ fn the_example_in_the_format_reference_is_valid() {
     let (_, rec) = gemfire::render::render_one(&mut scene(&to_ron(&spec)), 0, &|| {});
     assert!(rec.counters.splits > 0);
 }
+
+#[test]
+fn typos_inside_enum_variants_are_caught_too() {
+    for (text, what) in [
+        (GOOD.replace("Cube()", "Cube(sise: 2)"), "`sise`"),
+        (
+            GOOD.replace(
+                "gems: [(",
+                "gems: [(animation: [Turntable(axs: (0, 1, 0))], ",
+            ),
+            "`axs`",
+        ),
+        (
+            GOOD.replace(
+                "Dielectric(index: Preset(\"diamond\"))",
+                "Dielectric(index: Preset(\"diamond\"), absorbtion: Constant(1))",
+            ),
+            "`absorbtion`",
+        ),
+        (
+            GOOD.replace("Rect(width: 1, height: 1)", "Rect(width: 1, hieght: 1)"),
+            "`hieght`",
+        ),
+    ] {
+        let (code, err, _) = render_file(&text);
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains(what) && err.contains("bad.ron:"),
+            "{what} in {err}"
+        );
+    }
+}
+
+#[test]
+fn obj_meshes_load_with_their_faces_and_report_bad_lines() {
+    let dir = tempdir();
+    let obj = dir.path().join("tet.obj");
+    std::fs::write(
+        &obj,
+        "# a tetrahedron\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2/1 3/1 4/1\n",
+    )
+    .unwrap();
+    let m = gemfire::obj::load_obj(&obj).unwrap();
+    assert_eq!(m.triangles.len(), 4);
+    assert!((m.volume() - 1.0 / 6.0).abs() < 1e-6, "outward-facing");
+    let seq = GOOD.replace("Cube()", "Obj(path: \"tet.obj\")");
+    let file = dir.path().join("obj.ron");
+    std::fs::write(&file, &seq).unwrap();
+    let o = gemfire(&["check", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let o = gemfire(&["check", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("tet.obj:3") && err.contains("gems[0].shape.path"),
+        "{err}"
+    );
+}
