@@ -64,7 +64,15 @@ fn frames(c: &mut Criterion) {
     ] {
         let mut s = turntable(n);
         g.bench_function(label, |b| {
-            b.iter(|| black_box(render_one(&mut s, 0, &|| {}).1.counters.rays))
+            b.iter(|| {
+                black_box(
+                    render_one(&mut s, 0, gemfire::render::Hooks::none())
+                        .unwrap()
+                        .1
+                        .counters
+                        .rays,
+                )
+            })
         });
     }
     g.finish();

@@ -108,13 +108,60 @@ impl Film {
     }
 }
 
-/// The temporary name a frame is written under before it is renamed into place.
+/// This machine's host name (for temporary file names that farm tasks can tell apart).
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().replace(['/', '.'], "_"))
+        .ok()
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "host".into())
+}
+
+/// The temporary name a file is written under before it is renamed into place:
+/// `.<name>.<host>.<pid>.tmp` in the same directory.
 pub fn temp_path(final_path: &Path) -> PathBuf {
     let name = final_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    final_path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+    final_path.with_file_name(format!(
+        ".{name}.{}.{}.tmp",
+        host_name(),
+        std::process::id()
+    ))
+}
+
+/// Whether `file_name` is a temporary file of `final_name` (any host, any process).
+pub fn is_temp_of(file_name: &str, final_name: &str) -> bool {
+    file_name.starts_with(&format!(".{final_name}.")) && file_name.ends_with(".tmp")
+}
+
+/// Whether a temporary file was left by a process that is gone: one of this host whose
+/// process no longer runs, or any older than a day (its owner on another host is surely
+/// dead by then).
+pub fn is_stale_temp(path: &Path) -> bool {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let parts: Vec<&str> = name.trim_end_matches(".tmp").rsplitn(3, '.').collect();
+    if let [pid, host, _] = parts.as_slice() {
+        if *host == host_name() {
+            if let Ok(pid) = pid.parse::<u32>() {
+                return pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists();
+            }
+        }
+    }
+    std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|age| age.as_secs() > 24 * 3600)
+}
+
+/// Whether `path` holds a complete frame of `width` × `height`: it opens and its pixels read.
+pub fn is_complete_frame(path: &Path, width: u32, height: u32) -> bool {
+    Film::read_exr(path).is_ok_and(|f| f.width == width && f.height == height)
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,

@@ -1,16 +1,21 @@
 //! The `gemfire` command line: parses flags, runs one subcommand, maps errors to exit codes.
 //!
-//! Exit codes: 0 success, 1 a render or I/O failure, 2 bad usage or input.
+//! Exit codes: 0 success, 1 a render or I/O failure, 2 bad usage or input,
+//! 130 interrupted by SIGINT, 143 interrupted by SIGTERM.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
+use gemfire::frames::{check_range, parse_frame_list, parse_shard, shard};
 use gemfire::materials_cmd::{materials_table, Format};
 use gemfire::render::{run, RunOptions};
 use gemfire::resolve::resolve;
-use gemfire::sequence::{self, SequenceError, WavelengthMode, DEFAULT_SEQUENCE};
+use gemfire::sequence::{self, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE};
+use gemfire::{report, stats};
 
 #[derive(Parser)]
 #[command(
@@ -26,12 +31,19 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a sequence to one OpenEXR file per frame.
-    Render(RenderArgs),
-    /// Print every material preset with n at the Fraunhofer lines, V_D and DISP.
-    Materials {
+    Render(Box<RenderArgs>),
+    /// Check a sequence file and print it back with every default filled in.
+    Check {
+        /// The sequence file (default: the built-in turntable).
+        sequence: Option<PathBuf>,
+    },
+    /// Print the statistics of a run: a per-frame table and totals.
+    Stats {
+        /// A `<name>.stats.jsonl` file or an output directory.
+        path: PathBuf,
         /// Output format.
         #[arg(long, value_enum, default_value = "table")]
-        format: Format,
+        format: stats::Format,
     },
     /// Write a tone-mapped sRGB PNG of an EXR frame.
     Preview {
@@ -44,10 +56,36 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
     },
-    /// Check a sequence file and print it back with every default filled in.
-    Check {
-        /// The sequence file (default: the built-in turntable).
-        sequence: Option<PathBuf>,
+    /// Assemble a contact sheet PNG of the EXR frames in a directory, with frame numbers.
+    Sheet {
+        /// Directory of frames.
+        dir: PathBuf,
+        /// Output PNG (default: DIR/contact-sheet.png).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Frames per row.
+        #[arg(long, default_value_t = 6)]
+        columns: u32,
+        /// Width of each thumbnail in pixels.
+        #[arg(long, default_value_t = 240)]
+        thumb: u32,
+        /// Exposure in stops.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+    },
+    /// Turn a frame's `splits` channel into a false-colour PNG with a scale bar.
+    Heatmap {
+        /// The EXR frame.
+        frame: PathBuf,
+        /// Output PNG (default: FRAME.splits.png).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Print every material preset with n at the Fraunhofer lines, V_D and DISP.
+    Materials {
+        /// Output format.
+        #[arg(long, value_enum, default_value = "table")]
+        format: Format,
     },
 }
 
@@ -55,6 +93,36 @@ enum Command {
 struct RenderArgs {
     /// The sequence file (default: the built-in turntable).
     sequence: Option<PathBuf>,
+    /// Frames to render: `0-47`, `0-47x2` (every second), `1,5,10-20`; default all.
+    #[arg(long, conflicts_with_all = ["start", "end", "step"])]
+    frames: Option<String>,
+    /// First frame (Blender style, with -e and -j).
+    #[arg(short = 's', long)]
+    start: Option<u32>,
+    /// Last frame, inclusive.
+    #[arg(short = 'e', long)]
+    end: Option<u32>,
+    /// Frame step.
+    #[arg(short = 'j', long)]
+    step: Option<u32>,
+    /// Render shard K of N of the selection (K from 0): every N-th frame from the K-th.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// With --shard: split the selection into runs of C consecutive frames, dealt to shards.
+    #[arg(long, value_name = "C")]
+    chunk: Option<u32>,
+    /// Print what this task would render and skip, and render nothing.
+    #[arg(long)]
+    dry_run: bool,
+    /// Render frames even if a complete EXR exists.
+    #[arg(long)]
+    overwrite: bool,
+    /// Also write a tone-mapped PNG beside each EXR.
+    #[arg(long)]
+    preview: bool,
+    /// Exposure of the previews, in stops.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
     /// Samples per pixel.
     #[arg(long)]
     spp: Option<u32>,
@@ -73,24 +141,18 @@ struct RenderArgs {
     /// Output directory.
     #[arg(long)]
     out: Option<String>,
-    /// Render only the first N frames of the sequence.
-    #[arg(long)]
-    max_frames: Option<u32>,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("{s:?} is not WIDTHxHEIGHT"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("{s:?} is not WIDTHxHEIGHT"))
-    };
-    Ok((p(w)?, p(h)?))
+    let bad = || format!("{s:?} is not WIDTHxHEIGHT");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    Ok((
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    ))
 }
 
-fn load(path: Option<&Path>) -> Result<(sequence::SequenceSpec, String, PathBuf), SequenceError> {
+fn load(path: Option<&Path>) -> Result<(SequenceSpec, String, PathBuf), SequenceError> {
     match path {
         Some(p) => Ok((
             sequence::load(p)?,
@@ -105,14 +167,64 @@ fn load(path: Option<&Path>) -> Result<(sequence::SequenceSpec, String, PathBuf)
     }
 }
 
-fn render(args: RenderArgs) -> Result<(), ExitCode> {
-    let fail = |code: u8| {
-        move |e: &dyn std::fmt::Display| {
-            eprintln!("gemfire: {e}");
-            ExitCode::from(code)
+/// Prints an error and gives its exit code.
+fn fail(code: u8, e: impl std::fmt::Display) -> ExitCode {
+    eprintln!("gemfire: {e}");
+    ExitCode::from(code)
+}
+
+/// The frames this task renders: the selection (`--frames`, or `-s -e -j`, or all), then
+/// its shard.
+fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
+    let selection = match &args.frames {
+        Some(list) => parse_frame_list(list).map_err(|e| e.to_string())?,
+        None => {
+            let start = args.start.unwrap_or(0);
+            let end = args.end.unwrap_or(count.saturating_sub(1));
+            let step = args.step.unwrap_or(1);
+            if step == 0 {
+                return Err("--step must be at least 1".into());
+            }
+            if end < start {
+                return Err(format!("--end {end} is before --start {start}"));
+            }
+            (start..=end).step_by(step as usize).collect()
         }
     };
-    let (mut spec, file, base) = load(args.sequence.as_deref()).map_err(|e| fail(2)(&e))?;
+    check_range(&selection, count).map_err(|e| e.to_string())?;
+    if args.chunk == Some(0) {
+        return Err("--chunk must be at least 1".into());
+    }
+    Ok(match &args.shard {
+        Some(s) => {
+            let (k, n) = parse_shard(s).map_err(|e| e.to_string())?;
+            shard(&selection, k, n, args.chunk)
+        }
+        None => selection,
+    })
+}
+
+/// Installs SIGINT and SIGTERM handlers: the first signal asks the run to stop (it
+/// finishes the tile in hand, removes its temporary file and exits 130 or 143); a second
+/// one exits at once.
+fn stop_flag() -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone());
+        let _ = signal_hook::flag::register(sig, seen.clone());
+        let _ = signal_hook::flag::register_usize(sig, stop.clone(), sig as usize);
+    }
+    stop
+}
+
+fn render(args: RenderArgs) -> ExitCode {
+    let stop = stop_flag();
+    let (mut spec, file, base) = match load(args.sequence.as_deref()) {
+        Ok(v) => v,
+        Err(e) => return fail(2, e),
+    };
     if let Some(v) = args.spp {
         spec.tracer.spp = v;
     }
@@ -125,24 +237,31 @@ fn render(args: RenderArgs) -> Result<(), ExitCode> {
     if let Some(v) = args.resolution {
         spec.output.resolution = v;
     }
-    if let Some(v) = args.out {
-        spec.output.dir = v;
+    if let Some(v) = &args.out {
+        spec.output.dir = v.clone();
     }
     if args.threads == Some(0) {
-        return Err(fail(2)(&"--threads must be at least 1"));
+        return fail(2, "--threads must be at least 1");
     }
-    let count = args.max_frames.map_or(spec.frames, |m| m.min(spec.frames));
-    let mut scene = resolve(spec, &file, &base).map_err(|e| fail(2)(&e))?;
-    let frames: Vec<u32> = (0..count).collect();
-    run(
-        &mut scene,
-        &frames,
-        &RunOptions {
-            threads: args.threads,
-        },
-    )
-    .map_err(|e| fail(1)(&e))?;
-    Ok(())
+    let frames = match select(&args, spec.frames) {
+        Ok(f) => f,
+        Err(e) => return fail(2, e),
+    };
+    let mut scene = match resolve(spec, &file, &base) {
+        Ok(s) => s,
+        Err(e) => return fail(2, e),
+    };
+    let opts = RunOptions {
+        threads: args.threads,
+        overwrite: args.overwrite,
+        dry_run: args.dry_run,
+        preview: args.preview.then_some(args.exposure),
+        stop: Some(stop),
+    };
+    match run(&mut scene, &frames, &opts) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => fail(e.exit_code(), e),
+    }
 }
 
 fn main() -> ExitCode {
@@ -158,6 +277,7 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Command::Render(args) => render(*args),
         Command::Materials { format } => {
             print!("{}", materials_table(format));
             ExitCode::SUCCESS
@@ -171,36 +291,55 @@ fn main() -> ExitCode {
                     println!("{text}");
                     ExitCode::SUCCESS
                 }
-                Err(e) => {
-                    eprintln!("gemfire: {e}");
-                    ExitCode::from(2)
-                }
+                Err(e) => fail(2, e),
             }
         }
+        Command::Stats { path, format } => match stats::read_records(&path) {
+            Ok(records) => {
+                print!("{}", stats::report(&records, format));
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(1, e),
+        },
         Command::Preview {
             frame,
             output,
             exposure,
         } => {
             let out = output.unwrap_or_else(|| frame.with_extension("png"));
-            let film = match gemfire::film::Film::read_exr(&frame) {
-                Ok(f) => f,
-                Err(e) => {
-                    eprintln!("gemfire: {}: {e}", frame.display());
-                    return ExitCode::from(1);
-                }
-            };
-            match gemfire::preview::write_preview(&film, exposure, &out) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("gemfire: {}: {e}", out.display());
-                    ExitCode::from(1)
-                }
+            match gemfire::film::Film::read_exr(&frame) {
+                Ok(film) => match gemfire::preview::write_preview(&film, exposure, &out) {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(e) => fail(1, format!("{}: {e}", out.display())),
+                },
+                Err(e) => fail(1, format!("{}: {e}", frame.display())),
             }
         }
-        Command::Render(args) => match render(args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(code) => code,
-        },
+        Command::Sheet {
+            dir,
+            output,
+            columns,
+            thumb,
+            exposure,
+        } => {
+            let out = output.unwrap_or_else(|| dir.join("contact-sheet.png"));
+            match report::contact_sheet(&dir, &out, columns.max(1), thumb.max(16), exposure) {
+                Ok(n) => {
+                    eprintln!("{} frames -> {}", n, out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(1, e),
+            }
+        }
+        Command::Heatmap { frame, output } => {
+            let out = output.unwrap_or_else(|| frame.with_extension("splits.png"));
+            match report::heatmap(&frame, &out) {
+                Ok(max) => {
+                    eprintln!("splits per sample 0–{max:.2} -> {}", out.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(1, e),
+            }
+        }
     }
 }

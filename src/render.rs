@@ -6,6 +6,8 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::Vec3;
@@ -14,11 +16,13 @@ use rayon::prelude::*;
 
 use crate::animation::run_systems;
 use crate::colour::xyz_to_srgb_matrix;
-use crate::film::{frame_file_name, write_atomic, Film};
+use crate::film::{frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, Film};
 use crate::frame_scene::{extract, FrameScene};
+use crate::preview::write_preview;
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
+use crate::stats::upsert_record;
 use crate::stats::{Counters, FrameRecord};
 use crate::tracer::{Scratch, Tracer};
 
@@ -47,17 +51,49 @@ pub enum RenderError {
     /// The thread pool could not be built.
     #[error("cannot start {0} render threads")]
     Threads(usize),
+    /// Stopped by a signal.
+    #[error("interrupted by signal {0}; completed frames are kept")]
+    Interrupted(i32),
 }
 
-/// Renders one frame scene into a film. `on_tile` is called after each tile.
+impl RenderError {
+    /// The process exit code: 128 + the signal for an interruption, 1 otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RenderError::Interrupted(sig) => (128 + sig) as u8,
+            _ => 1,
+        }
+    }
+}
+
+/// Callbacks of a frame render: progress after each tile, and whether to stop.
+#[derive(Clone, Copy)]
+pub struct Hooks<'a> {
+    /// Called after each tile.
+    pub on_tile: &'a (dyn Fn() + Sync),
+    /// Polled before each tile; once it returns true the remaining tiles are skipped.
+    pub cancelled: &'a (dyn Fn() -> bool + Sync),
+}
+
+impl Hooks<'static> {
+    /// No progress, never cancelled.
+    pub fn none() -> Hooks<'static> {
+        Hooks {
+            on_tile: &|| {},
+            cancelled: &|| false,
+        }
+    }
+}
+
+/// Renders one frame scene into a film, or `None` if cancelled part-way.
 pub fn render_frame(
     fs: &FrameScene,
     settings: &TracerSettings,
     frame: u32,
     width: u32,
     height: u32,
-    on_tile: &(dyn Fn() + Sync),
-) -> (Film, Counters) {
+    hooks: Hooks,
+) -> Option<(Film, Counters)> {
     let tracer = Tracer::new(fs, settings);
     let to_rgb = xyz_to_srgb_matrix();
     let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE))
@@ -67,6 +103,9 @@ pub fn render_frame(
     let results: Vec<(Vec<[f32; 4]>, Vec<f32>, Counters)> = tiles
         .par_iter()
         .map_init(Scratch::default, |scratch, &(x0, y0)| {
+            if (hooks.cancelled)() {
+                return None;
+            }
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
             let mut rgba = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             let mut splits = Vec::with_capacity(rgba.capacity());
@@ -101,10 +140,10 @@ pub fn render_frame(
                     splits.push(split_count as f32 / spp as f32);
                 }
             }
-            on_tile();
-            (rgba, splits, n)
+            (hooks.on_tile)();
+            Some((rgba, splits, n))
         })
-        .collect();
+        .collect::<Option<Vec<_>>>()?;
     let mut film = Film::new(width, height);
     let mut total = Counters::default();
     for (&(x0, y0), (rgba, splits, n)) in tiles.iter().zip(results) {
@@ -117,7 +156,31 @@ pub fn render_frame(
         }
         total += n;
     }
-    (film, total)
+    Some((film, total))
+}
+
+/// Poses the world for `frame` and renders it; `None` if cancelled.
+pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, FrameRecord)> {
+    let (w, h) = scene.spec.output.resolution;
+    let t0 = Instant::now();
+    run_systems(&mut scene.world, frame as f32);
+    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
+    let build_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    let seconds = t1.elapsed().as_secs_f64();
+    let record = FrameRecord {
+        frame,
+        width: w,
+        height: h,
+        spp: scene.spec.tracer.spp,
+        wavelengths: scene.spec.tracer.wavelengths,
+        seconds,
+        build_seconds,
+        mrays_per_s: counters.rays as f64 / seconds.max(1e-9) / 1e6,
+        counters,
+    };
+    Some((film, record))
 }
 
 /// Options of a render run that are not part of the sequence.
@@ -125,6 +188,14 @@ pub fn render_frame(
 pub struct RunOptions {
     /// Render threads (default: all cores).
     pub threads: Option<usize>,
+    /// Render frames whose EXR already exists and is complete.
+    pub overwrite: bool,
+    /// Print what would be rendered and skipped; render nothing.
+    pub dry_run: bool,
+    /// Write a tone-mapped PNG beside each EXR with this exposure (stops).
+    pub preview: Option<f32>,
+    /// Set by a signal handler to the signal number (SIGINT 2, SIGTERM 15) to stop the run.
+    pub stop: Option<Arc<AtomicUsize>>,
 }
 
 /// What a run did.
@@ -134,6 +205,8 @@ pub struct RunSummary {
     pub records: Vec<FrameRecord>,
     /// Paths written.
     pub written: Vec<PathBuf>,
+    /// Frames skipped because a complete EXR existed.
+    pub skipped: Vec<u32>,
 }
 
 /// The EXR path of `frame`.
@@ -152,45 +225,92 @@ pub fn stats_path(scene: &Scene) -> PathBuf {
     Path::new(&scene.spec.output.dir).join(format!("{}.stats.jsonl", scene.spec.name))
 }
 
-/// Poses the world for `frame` and renders it.
-pub fn render_one(
-    scene: &mut Scene,
-    frame: u32,
-    on_tile: &(dyn Fn() + Sync),
-) -> (Film, FrameRecord) {
+/// Whether to render (true) or skip each selected frame.
+pub fn plan(scene: &Scene, frames: &[u32], overwrite: bool) -> Vec<(u32, bool)> {
     let (w, h) = scene.spec.output.resolution;
-    let t0 = Instant::now();
-    run_systems(&mut scene.world, frame as f32);
-    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
-    let build_seconds = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, on_tile);
-    let seconds = t1.elapsed().as_secs_f64();
-    let record = FrameRecord {
-        frame,
-        width: w,
-        height: h,
-        spp: scene.spec.tracer.spp,
-        wavelengths: scene.spec.tracer.wavelengths,
-        seconds,
-        build_seconds,
-        mrays_per_s: counters.rays as f64 / seconds.max(1e-9) / 1e6,
-        counters,
-    };
-    (film, record)
+    frames
+        .iter()
+        .map(|&f| {
+            (
+                f,
+                overwrite || !is_complete_frame(&frame_path(scene, f), w, h),
+            )
+        })
+        .collect()
 }
 
-/// Renders `frames` of `scene`: one EXR per frame and one statistics line per frame.
+/// Removes temporary files of the selected frames that dead processes left behind.
+fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
+    let dir = Path::new(&scene.spec.output.dir);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let finals: Vec<String> = frames
+        .iter()
+        .filter_map(|&f| {
+            Some(
+                frame_path(scene, f)
+                    .file_name()?
+                    .to_string_lossy()
+                    .into_owned(),
+            )
+        })
+        .collect();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.ends_with(".tmp") || !finals.iter().any(|f| is_temp_of(&name, f)) {
+            continue;
+        }
+        if is_stale_temp(&e.path()) && std::fs::remove_file(e.path()).is_ok() {
+            eprintln!(
+                "removed {} (left by an interrupted run)",
+                e.path().display()
+            );
+        }
+    }
+}
+
+/// Checks that `dir` exists (creating it) and that files can be created in it.
+fn check_output_dir(dir: &Path) -> Result<(), RenderError> {
+    let io = |source| RenderError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let probe = temp_path(&dir.join(".gemfire-write-check"));
+    std::fs::write(&probe, b"").map_err(io)?;
+    std::fs::remove_file(&probe).map_err(io)?;
+    Ok(())
+}
+
+fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = std::fs::File::create(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
+/// Renders `frames` of `scene`: one EXR per frame and one statistics record per frame.
+/// Frames with a complete EXR are skipped unless `overwrite`; a stop signal ends the run
+/// between tiles, removes its temporary file and returns [`RenderError::Interrupted`].
 pub fn run(
     scene: &mut Scene,
     frames: &[u32],
     opts: &RunOptions,
 ) -> Result<RunSummary, RenderError> {
+    let plan = plan(scene, frames, opts.overwrite);
+    let mut summary = RunSummary::default();
+    if opts.dry_run {
+        for &(f, render) in &plan {
+            let verb = if render { "render" } else { "skip (complete)" };
+            println!("{verb} frame {f} -> {}", frame_path(scene, f).display());
+        }
+        let n = plan.iter().filter(|p| p.1).count();
+        println!("{n} to render, {} to skip", plan.len() - n);
+        return Ok(summary);
+    }
     let dir = PathBuf::from(&scene.spec.output.dir);
-    std::fs::create_dir_all(&dir).map_err(|source| RenderError::Io {
-        path: dir.clone(),
-        source,
-    })?;
+    check_output_dir(&dir)?;
+    clean_stale_temps(scene, frames);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(t) = opts.threads {
         builder = builder.num_threads(t);
@@ -198,7 +318,22 @@ pub fn run(
     let pool = builder
         .build()
         .map_err(|_| RenderError::Threads(opts.threads.unwrap_or(0)))?;
+    let stop_signal = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::Relaxed));
+    let interrupted = || match stop_signal() {
+        0 => Ok(()),
+        sig => Err(RenderError::Interrupted(sig as i32)),
+    };
 
+    for &(f, render) in &plan {
+        if !render {
+            eprintln!(
+                "skip frame {f}: {} is complete",
+                frame_path(scene, f).display()
+            );
+            summary.skipped.push(f);
+        }
+    }
+    let todo: Vec<u32> = plan.iter().filter(|p| p.1).map(|p| p.0).collect();
     let (w, h) = scene.spec.output.resolution;
     let tiles = (w.div_ceil(TILE) * h.div_ceil(TILE)) as u64;
     let terminal = std::io::stderr().is_terminal();
@@ -207,49 +342,71 @@ pub fn run(
     } else {
         ProgressDrawTarget::hidden()
     });
-    let overall = multi.add(ProgressBar::new(frames.len() as u64));
-    overall.set_style(
-        ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} frames, ETA {eta}")
+    let style = |t: &str| {
+        ProgressStyle::with_template(t)
             .expect("valid template")
-            .progress_chars("=> "),
-    );
+            .progress_chars("=> ")
+    };
+    let overall = multi.add(ProgressBar::new(todo.len() as u64));
+    overall.set_style(style(
+        "{prefix:>10} [{bar:30}] {pos}/{len} frames, ETA {eta}",
+    ));
     overall.set_prefix(scene.spec.name.clone());
     let frame_bar = multi.add(ProgressBar::new(tiles));
-    frame_bar.set_style(
-        ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} tiles")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
+    frame_bar.set_style(style("{prefix:>10} [{bar:30}] {pos}/{len} tiles"));
 
     let stats = stats_path(scene);
-    let mut summary = RunSummary::default();
-    for (i, &frame) in frames.iter().enumerate() {
+    for (i, &frame) in todo.iter().enumerate() {
+        interrupted()?;
         frame_bar.reset();
         frame_bar.set_prefix(format!("frame {frame}"));
         let fb = frame_bar.clone();
-        let (film, record) = pool.install(|| render_one(scene, frame, &move || fb.inc(1)));
+        let on_tile = move || fb.inc(1);
+        let cancelled = || stop_signal() != 0;
+        let hooks = Hooks {
+            on_tile: &on_tile,
+            cancelled: &cancelled,
+        };
+        let Some((film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
+            // Only a stop signal cuts a frame short.
+            return Err(RenderError::Interrupted(stop_signal().max(1) as i32));
+        };
         let path = frame_path(scene, frame);
         let bytes = film.encode_exr().map_err(|source| RenderError::Exr {
             path: path.clone(),
             source,
         })?;
-        write_atomic(&path, &bytes).map_err(|source| RenderError::Io {
-            path: path.clone(),
-            source,
-        })?;
-        append_line(
-            &stats,
-            &serde_json::to_string(&record).expect("records serialize"),
-        )
-        .map_err(|source| RenderError::Io {
-            path: stats.clone(),
-            source,
-        })?;
+        // The image goes to a temporary file, then its record to the statistics, then the
+        // image is renamed into place: a crash in between leaves a record but no image, and
+        // the next run renders the frame again and replaces the record.
+        let tmp = temp_path(&path);
+        let finish = || -> Result<(), RenderError> {
+            let io = |source| RenderError::Io {
+                path: path.clone(),
+                source,
+            };
+            write_synced(&tmp, &bytes).map_err(io)?;
+            interrupted()?;
+            upsert_record(&stats, &record).map_err(|source| RenderError::Io {
+                path: stats.clone(),
+                source,
+            })?;
+            std::fs::rename(&tmp, &path).map_err(io)
+        };
+        if let Err(e) = finish() {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
+        }
+        if let Some(exposure) = opts.preview {
+            let png = path.with_extension("png");
+            write_preview(&film, exposure, &png)
+                .map_err(|source| RenderError::Io { path: png, source })?;
+        }
         overall.inc(1);
         let line = format!(
             "frame {frame} ({}/{}): {:.2} s, {:.2} Mrays/s, {} splits -> {}",
             i + 1,
-            frames.len(),
+            todo.len(),
             record.seconds,
             record.mrays_per_s,
             record.counters.splits,
@@ -267,15 +424,6 @@ pub fn run(
     overall.finish_and_clear();
     eprint!("{}", summary_table(&summary.records));
     Ok(summary)
-}
-
-/// Appends one line in a single write (O_APPEND), so concurrent writers do not interleave.
-fn append_line(path: &Path, line: &str) -> std::io::Result<()> {
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)?;
-    f.write_all(format!("{line}\n").as_bytes())
 }
 
 /// The end-of-run table: totals, the share of monochromatic rays, splits per camera ray.

@@ -32,6 +32,11 @@ pub struct Counters {
     pub cut_weight: u64,
     /// Camera samples that came out NaN or infinite (counted and zeroed).
     pub nan_samples: u64,
+    /// CPU nanoseconds spent tracing camera samples, summed over threads.
+    pub trace_ns: u64,
+    /// Of those, nanoseconds spent on the monochromatic rays that splits created: the
+    /// time attributable to splitting.
+    pub split_ns: u64,
 }
 
 impl AddAssign for Counters {
@@ -47,6 +52,8 @@ impl AddAssign for Counters {
         self.cut_depth += o.cut_depth;
         self.cut_weight += o.cut_weight;
         self.nan_samples += o.nan_samples;
+        self.trace_ns += o.trace_ns;
+        self.split_ns += o.split_ns;
     }
 }
 
@@ -72,4 +79,222 @@ pub struct FrameRecord {
     /// The counters.
     #[serde(flatten)]
     pub counters: Counters,
+}
+
+/// Adds or replaces the record of `record.frame` in a JSON-lines statistics file, safely
+/// against other processes doing the same (farm tasks sharing one output directory).
+///
+/// Mechanism: an exclusive advisory lock (`flock`) on `<file>.lock` serialises writers; under
+/// it the file is read, any earlier record of the same frame is dropped, the new record is
+/// appended, and the result is written to a temporary file and renamed over the old one. So
+/// writers never interleave, a reader always sees a complete file, and a frame rendered
+/// again (after `--overwrite`, or after a crash between its record and its image) still has
+/// exactly one record.
+pub fn upsert_record(path: &std::path::Path, record: &FrameRecord) -> std::io::Result<()> {
+    use std::io::Write;
+    let lock_path = path.with_file_name(format!(
+        "{}.lock",
+        path.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    ));
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)?;
+    lock.lock()?;
+    let old = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(e),
+    };
+    let mut out = String::with_capacity(old.len() + 512);
+    for line in old.lines().filter(|l| !l.trim().is_empty()) {
+        let same = serde_json::from_str::<serde_json::Value>(line)
+            .ok()
+            .and_then(|v| v.get("frame").and_then(|f| f.as_u64()))
+            == Some(record.frame as u64);
+        if !same {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out.push_str(&serde_json::to_string(record).map_err(std::io::Error::other)?);
+    out.push('\n');
+    let tmp = crate::film::temp_path(path);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(out.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Reads every record of a statistics file (or of every `*.stats.jsonl` in a directory),
+/// sorted by frame; for a frame recorded in several files the last file read wins.
+pub fn read_records(path: &std::path::Path) -> Result<Vec<FrameRecord>, String> {
+    let files: Vec<std::path::PathBuf> = if path.is_dir() {
+        let mut v: Vec<_> = std::fs::read_dir(path)
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.to_string_lossy().ends_with(".stats.jsonl"))
+            .collect();
+        v.sort();
+        v
+    } else {
+        vec![path.to_path_buf()]
+    };
+    if files.is_empty() {
+        return Err(format!("{}: no *.stats.jsonl files", path.display()));
+    }
+    let mut by_frame = std::collections::BTreeMap::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).map_err(|e| format!("{}: {e}", f.display()))?;
+        for (i, line) in text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+        {
+            let r: FrameRecord = serde_json::from_str(line)
+                .map_err(|e| format!("{}:{}: {e}", f.display(), i + 1))?;
+            by_frame.insert(r.frame, r);
+        }
+    }
+    Ok(by_frame.into_values().collect())
+}
+
+/// Output format of `gemfire stats`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned columns.
+    Table,
+    /// Comma-separated, one row per frame and a `total` row.
+    Csv,
+    /// One JSON object: `frames` (the records) and `totals`.
+    Json,
+}
+
+/// Derived figures of a set of counters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Derived {
+    /// Split events per camera ray.
+    pub splits_per_camera_ray: f64,
+    /// Share of tracing time spent on monochromatic rays (split descendants).
+    pub split_time_share: f64,
+    /// Share of ray casts made by monochromatic rays.
+    pub split_ray_share: f64,
+}
+
+impl Derived {
+    /// From counters.
+    pub fn of(c: &Counters) -> Derived {
+        let r = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        Derived {
+            splits_per_camera_ray: r(c.splits, c.camera_rays),
+            split_time_share: r(c.split_ns, c.trace_ns),
+            split_ray_share: r(c.mono_casts, c.rays),
+        }
+    }
+}
+
+/// The per-frame table and totals of `gemfire stats`.
+pub fn report(records: &[FrameRecord], format: Format) -> String {
+    use std::fmt::Write;
+    let mut total = Counters::default();
+    let mut seconds = 0.0;
+    for r in records {
+        total += r.counters;
+        seconds += r.seconds;
+    }
+    let mrays = |rays: u64, s: f64| rays as f64 / s.max(1e-9) / 1e6;
+    let mut out = String::new();
+    match format {
+        Format::Json => {
+            let totals = serde_json::json!({
+                "frames": records.len(),
+                "seconds": seconds,
+                "mrays_per_s": mrays(total.rays, seconds),
+                "counters": total,
+                "derived": Derived::of(&total),
+            });
+            let frames: Vec<serde_json::Value> = records
+                .iter()
+                .map(|r| {
+                    let mut v = serde_json::to_value(r).expect("records serialize");
+                    v["derived"] =
+                        serde_json::to_value(Derived::of(&r.counters)).expect("derived serializes");
+                    v
+                })
+                .collect();
+            out = serde_json::to_string_pretty(
+                &serde_json::json!({ "frames": frames, "totals": totals }),
+            )
+            .expect("report serializes");
+            out.push('\n');
+        }
+        Format::Csv => {
+            out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share\n");
+            let mut row = |name: String, s: f64, c: &Counters| {
+                let d = Derived::of(c);
+                let _ = writeln!(
+                    out,
+                    "{name},{s:.4},{:.3},{},{},{},{},{},{:.5},{:.4},{:.4}",
+                    mrays(c.rays, s),
+                    c.camera_rays,
+                    c.rays,
+                    c.splits,
+                    c.mono_rays,
+                    c.line_rays,
+                    d.splits_per_camera_ray,
+                    d.split_time_share,
+                    d.split_ray_share
+                );
+            };
+            for r in records {
+                row(r.frame.to_string(), r.seconds, &r.counters);
+            }
+            row("total".into(), seconds, &total);
+        }
+        Format::Table => {
+            let _ = writeln!(
+                out,
+                "{:>6} {:>9} {:>8} {:>13} {:>11} {:>12} {:>11} {:>10} {:>10} {:>10}",
+                "frame",
+                "seconds",
+                "Mrays/s",
+                "rays",
+                "splits",
+                "mono rays",
+                "line rays",
+                "splits/cam",
+                "split time",
+                "split rays"
+            );
+            let mut row = |name: String, s: f64, c: &Counters| {
+                let d = Derived::of(c);
+                let _ = writeln!(
+                    out,
+                    "{name:>6} {s:>9.2} {:>8.2} {:>13} {:>11} {:>12} {:>11} {:>10.3} {:>9.1}% {:>9.1}%",
+                    mrays(c.rays, s),
+                    c.rays,
+                    c.splits,
+                    c.mono_rays,
+                    c.line_rays,
+                    d.splits_per_camera_ray,
+                    100.0 * d.split_time_share,
+                    100.0 * d.split_ray_share
+                );
+            };
+            for r in records {
+                row(r.frame.to_string(), r.seconds, &r.counters);
+            }
+            row("total".into(), seconds, &total);
+        }
+    }
+    out
 }

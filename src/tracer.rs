@@ -24,6 +24,7 @@
 //! stack, ready to be traced as a wavelength bundle.
 
 use std::f32::consts::PI;
+use std::time::Instant;
 
 use glam::Vec3;
 
@@ -143,6 +144,7 @@ impl<'a> Tracer<'a> {
         scratch: &mut Scratch,
         n: &mut Counters,
     ) -> SampleValue {
+        let start = Instant::now();
         n.camera_rays += 1;
         scratch.white.clear();
         scratch.mono.clear();
@@ -171,9 +173,14 @@ impl<'a> Tracer<'a> {
         while let Some(r) = w.scratch.white.pop() {
             self.white_ray(r, &mut w, false);
         }
-        while let Some(r) = w.scratch.mono.pop() {
-            self.mono_ray(r, &mut w);
+        if !w.scratch.mono.is_empty() {
+            let mono_start = Instant::now();
+            while let Some(r) = w.scratch.mono.pop() {
+                self.mono_ray(r, &mut w);
+            }
+            w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
         }
+        w.n.trace_ns += start.elapsed().as_nanos() as u64;
         let mut out = w.out;
         if !out.xyz.is_finite() {
             w.n.nan_samples += 1;

@@ -210,7 +210,9 @@ fn a_frame_is_bit_identical_on_one_and_two_threads_and_in_any_frame_order() {
         let mut s = scene(&ron);
         let mut last = Vec::new();
         for &f in frames {
-            let (film, _) = pool.install(|| gemfire::render::render_one(&mut s, f, &|| {}));
+            let (film, _) = pool.install(|| {
+                gemfire::render::render_one(&mut s, f, gemfire::render::Hooks::none()).unwrap()
+            });
             last = film.encode_exr().unwrap();
         }
         last

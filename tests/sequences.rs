@@ -55,7 +55,8 @@ fn every_sequence_renders_a_small_frame() {
         spec.output.resolution = (24, 16);
         spec.tracer.spp = 1;
         let mut s = scene(&to_ron(&spec));
-        let (film, rec) = gemfire::render::render_one(&mut s, 0, &|| {});
+        let (film, rec) =
+            gemfire::render::render_one(&mut s, 0, gemfire::render::Hooks::none()).unwrap();
         assert_eq!(film.rgba.len(), 24 * 16);
         assert_eq!(rec.counters.nan_samples, 0, "{}", f.display());
         assert!(rec.counters.rays > 0);
@@ -211,7 +212,12 @@ fn the_example_in_the_format_reference_is_valid() {
     let mut spec = scene(&doc[start..end]).spec;
     spec.output.resolution = (16, 16);
     spec.tracer.spp = 1;
-    let (_, rec) = gemfire::render::render_one(&mut scene(&to_ron(&spec)), 0, &|| {});
+    let (_, rec) = gemfire::render::render_one(
+        &mut scene(&to_ron(&spec)),
+        0,
+        gemfire::render::Hooks::none(),
+    )
+    .unwrap();
     assert!(rec.counters.splits > 0);
 }
 

@@ -5,6 +5,7 @@ mod util;
 mod animation;
 mod colour;
 mod dispersion;
+mod farm;
 mod optics;
 mod output;
 mod render;

@@ -52,7 +52,7 @@ pub fn scene(ron: &str) -> gemfire::resolve::Scene {
 /// Renders frame `frame` of sequence text in memory.
 pub fn render(ron: &str, frame: u32) -> (gemfire::film::Film, gemfire::stats::FrameRecord) {
     let mut s = scene(ron);
-    gemfire::render::render_one(&mut s, frame, &|| {})
+    gemfire::render::render_one(&mut s, frame, gemfire::render::Hooks::none()).unwrap()
 }
 
 /// CIE xy of a linear sRGB pixel.
