@@ -14,7 +14,7 @@ def check(path, width, height):
     f = OpenEXR.File(path)
     header = f.header()
     names = sorted(c.name for c in header["channels"])
-    assert names == ["A", "B", "G", "R", "splits"], names
+    assert names == ["A", "B", "G", "R", "rays", "splits"], names
     (x0, y0), (x1, y1) = header["dataWindow"]
     assert (x1 - x0 + 1, y1 - y0 + 1) == (width, height), header["dataWindow"]
     chroma = header["chromaticities"]
@@ -22,6 +22,8 @@ def check(path, width, height):
     channels = f.channels()
     rgba = channels["RGBA"].pixels
     splits = channels["splits"].pixels
+    rays = channels["rays"].pixels
+    assert (rays >= 1).all(), "every sample casts its camera ray"
     assert rgba.shape == (height, width, 4) and rgba.dtype == np.float32, rgba.shape
     assert np.isfinite(rgba).all() and np.isfinite(splits).all()
     assert (rgba[..., 3] >= 0).all() and (rgba[..., 3] <= 1).all()

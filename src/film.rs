@@ -24,6 +24,8 @@ pub struct Film {
     pub rgba: Vec<[f32; 4]>,
     /// Split events per camera sample in each pixel.
     pub splits: Vec<f32>,
+    /// Ray casts per camera sample in each pixel (every kind): the price of the pixel.
+    pub rays: Vec<f32>,
 }
 
 impl Film {
@@ -35,11 +37,12 @@ impl Film {
             height,
             rgba: vec![[0.0; 4]; n],
             splits: vec![0.0; n],
+            rays: vec![0.0; n],
         }
     }
 
     /// Encodes the film as an OpenEXR file in memory: channels A, B, G, R (linear sRGB,
-    /// sRGB chromaticities) and `splits`, 32-bit float, ZIP compression.
+    /// sRGB chromaticities), `splits` and `rays`, 32-bit float, ZIP compression.
     pub fn encode_exr(&self) -> std::result::Result<Vec<u8>, exr::error::Error> {
         let chan = |name: &str, k: usize| {
             AnyChannel::new(
@@ -53,6 +56,7 @@ impl Film {
             chan("B", 2),
             chan("A", 3),
             AnyChannel::new("splits", FlatSamples::F32(self.splits.clone())),
+            AnyChannel::new("rays", FlatSamples::F32(self.rays.clone())),
         ]));
         let layer = Layer::new(
             (self.width as usize, self.height as usize),
@@ -77,7 +81,7 @@ impl Film {
     }
 
     /// Reads a file written by [`Film::encode_exr`] (or any EXR with R, G, B and optionally
-    /// A and `splits`).
+    /// A, `splits` and `rays`).
     pub fn read_exr(path: &Path) -> std::result::Result<Film, exr::error::Error> {
         let image = read()
             .no_deep_data()
@@ -101,6 +105,7 @@ impl Film {
                     }
                 }
                 "splits" => film.splits = values,
+                "rays" => film.rays = values,
                 _ => {}
             }
         }

@@ -73,10 +73,13 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
     },
-    /// Turn a frame's `splits` channel into a false-colour PNG with a scale bar.
+    /// Turn a frame's `splits` (or `rays`) channel into a false-colour PNG with a scale bar.
     Heatmap {
         /// The EXR frame.
         frame: PathBuf,
+        /// Which cost to show.
+        #[arg(long, value_enum, default_value = "splits")]
+        channel: report::CostChannel,
         /// Output PNG (default: FRAME.splits.png).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -331,11 +334,19 @@ fn main() -> ExitCode {
                 Err(e) => fail(1, e),
             }
         }
-        Command::Heatmap { frame, output } => {
-            let out = output.unwrap_or_else(|| frame.with_extension("splits.png"));
-            match report::heatmap(&frame, &out) {
+        Command::Heatmap {
+            frame,
+            output,
+            channel,
+        } => {
+            let name = match channel {
+                report::CostChannel::Splits => "splits",
+                report::CostChannel::Rays => "rays",
+            };
+            let out = output.unwrap_or_else(|| frame.with_extension(format!("{name}.png")));
+            match report::heatmap(&frame, &out, channel) {
                 Ok(max) => {
-                    eprintln!("splits per sample 0–{max:.2} -> {}", out.display());
+                    eprintln!("{name} per sample 0–{max:.2} -> {}", out.display());
                     ExitCode::SUCCESS
                 }
                 Err(e) => fail(1, e),

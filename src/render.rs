@@ -85,6 +85,14 @@ impl Hooks<'static> {
     }
 }
 
+/// The pixels (row-major within the tile) and counters of one tile.
+struct TileOut {
+    rgba: Vec<[f32; 4]>,
+    splits: Vec<f32>,
+    rays: Vec<f32>,
+    n: Counters,
+}
+
 /// Renders one frame scene into a film, or `None` if cancelled part-way.
 pub fn render_frame(
     fs: &FrameScene,
@@ -100,7 +108,7 @@ pub fn render_frame(
         .flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .collect();
     let spp = settings.spp;
-    let results: Vec<(Vec<[f32; 4]>, Vec<f32>, Counters)> = tiles
+    let results: Vec<TileOut> = tiles
         .par_iter()
         .map_init(Scratch::default, |scratch, &(x0, y0)| {
             if (hooks.cancelled)() {
@@ -109,6 +117,7 @@ pub fn render_frame(
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
             let mut rgba = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             let mut splits = Vec::with_capacity(rgba.capacity());
+            let mut rays = Vec::with_capacity(rgba.capacity());
             let mut n = Counters::default();
             for y in y0..y1 {
                 for x in x0..x1 {
@@ -119,6 +128,7 @@ pub fn render_frame(
                         Sampler::new(settings.seed, frame, pixel, u32::MAX).get(Purpose::Pixel, 0);
                     let mut xyz = Vec3::ZERO;
                     let (mut hits, mut split_count) = (0u32, 0u32);
+                    let rays_before = n.rays;
                     for s in 0..spp {
                         let mut sampler = Sampler::new(settings.seed, frame, pixel, s);
                         let jx = (s as f32 + sampler.get(Purpose::Pixel, 1)) / spp as f32;
@@ -138,21 +148,37 @@ pub fn render_frame(
                     let rgb = to_rgb * (xyz / spp as f32);
                     rgba.push([rgb.x, rgb.y, rgb.z, hits as f32 / spp as f32]);
                     splits.push(split_count as f32 / spp as f32);
+                    rays.push((n.rays - rays_before) as f32 / spp as f32);
                 }
             }
             (hooks.on_tile)();
-            Some((rgba, splits, n))
+            Some(TileOut {
+                rgba,
+                splits,
+                rays,
+                n,
+            })
         })
         .collect::<Option<Vec<_>>>()?;
     let mut film = Film::new(width, height);
     let mut total = Counters::default();
-    for (&(x0, y0), (rgba, splits, n)) in tiles.iter().zip(results) {
+    for (
+        &(x0, y0),
+        TileOut {
+            rgba,
+            splits,
+            rays,
+            n,
+        },
+    ) in tiles.iter().zip(results)
+    {
         let w = (x0 + TILE).min(width) - x0;
-        for (i, (p, s)) in rgba.into_iter().zip(splits).enumerate() {
+        for (i, ((p, s), r)) in rgba.into_iter().zip(splits).zip(rays).enumerate() {
             let (x, y) = (x0 + i as u32 % w, y0 + i as u32 / w);
             let k = (y * width + x) as usize;
             film.rgba[k] = p;
             film.splits[k] = s;
+            film.rays[k] = r;
         }
         total += n;
     }

@@ -93,6 +93,9 @@ fn glyph(c: char) -> Option<[u8; 7]> {
         'l' => [0x0C, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
         'i' => [0x04, 0, 0x0C, 0x04, 0x04, 0x04, 0x0E],
         't' => [0x08, 0x08, 0x1C, 0x08, 0x08, 0x09, 0x06],
+        'r' => [0, 0, 0x16, 0x19, 0x10, 0x10, 0x10],
+        'a' => [0, 0, 0x0E, 0x01, 0x0F, 0x11, 0x0F],
+        'y' => [0, 0, 0x11, 0x11, 0x0F, 0x01, 0x0E],
         ' ' => [0; 7],
         _ => return None,
     })
@@ -227,23 +230,36 @@ fn ramp(t: f32) -> [u8; 3] {
     [c(0), c(1), c(2)]
 }
 
-/// Writes the `splits` channel of `frame` as a false-colour PNG with a scale bar labelled
-/// from 0 to the frame's maximum (splits per camera sample). Returns that maximum.
-pub fn heatmap(frame: &Path, out: &Path) -> Result<f32, String> {
+/// The per-pixel cost channels a heat map can show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CostChannel {
+    /// Split events per camera sample: where the splitting happens.
+    Splits,
+    /// Ray casts per camera sample: what each pixel cost.
+    Rays,
+}
+
+/// Writes a cost channel of `frame` as a false-colour PNG with a scale bar labelled from 0
+/// to the frame's maximum (per camera sample). Returns that maximum.
+pub fn heatmap(frame: &Path, out: &Path, channel: CostChannel) -> Result<f32, String> {
     let film = Film::read_exr(frame).map_err(|e| format!("{}: {e}", frame.display()))?;
-    if film.splits.len() != (film.width * film.height) as usize {
-        return Err(format!("{}: no splits channel", frame.display()));
+    let (values, label) = match channel {
+        CostChannel::Splits => (&film.splits, "splits/spp"),
+        CostChannel::Rays => (&film.rays, "rays/spp"),
+    };
+    if values.len() != (film.width * film.height) as usize {
+        return Err(format!("{}: no {label} channel", frame.display()));
     }
-    let max = film.splits.iter().copied().fold(0.0f32, f32::max);
+    let max = values.iter().copied().fold(0.0f32, f32::max);
     let scale = if max > 0.0 { 1.0 / max } else { 0.0 };
     let bar_w = 24;
-    let label_w = text_width(&format!("{max:.2}"), 2).max(text_width("splits/spp", 1)) + 12;
+    let label_w = text_width(&format!("{max:.2}"), 2).max(text_width(label, 1)) + 12;
     let margin = 16;
     let (w, h) = (film.width, film.height.max(80));
     let mut c = Canvas::new(w + margin + bar_w + label_w, h + 2 * margin, [16, 16, 16]);
     for y in 0..film.height {
         for x in 0..film.width {
-            let v = film.splits[(y * film.width + x) as usize];
+            let v = values[(y * film.width + x) as usize];
             c.set(x, y + margin, ramp(v * scale));
         }
     }
@@ -263,7 +279,7 @@ pub fn heatmap(frame: &Path, out: &Path) -> Result<f32, String> {
         white,
     );
     c.text(lx, margin + h - 14, 2, "0", white);
-    c.text(bx, 4, 1, "splits/spp", white);
+    c.text(bx, 4, 1, label, white);
     c.write_png(out)?;
     Ok(max)
 }
@@ -281,7 +297,7 @@ mod tests {
 
     #[test]
     fn every_label_character_has_a_glyph() {
-        for ch in "0123456789.-/splits ".chars() {
+        for ch in "0123456789.-/splits rays".chars() {
             assert!(glyph(ch).is_some(), "{ch}");
         }
     }
