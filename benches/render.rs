@@ -52,6 +52,27 @@ fn bvh(c: &mut Criterion) {
             black_box(fs.intersect(o, dirs[i]))
         })
     });
+    // A ray inside the stone finds its exit facet from the convex hull's planes.
+    let gem = (0..fs.surfaces.len() as u32)
+        .find(|&s| fs.hull(s).is_some())
+        .unwrap();
+    let hull = fs.hull(gem).unwrap();
+    let inner = Vec3::new(0.0, 0.05, 0.0);
+    c.bench_function("hull exit from inside the brilliant (1 ray)", |b| {
+        b.iter(|| {
+            i = (i + 1) & 1023;
+            black_box(hull.exit(inner, dirs[i]))
+        })
+    });
+    c.bench_function(
+        "ray-BVH closest hit from inside the brilliant (1 ray)",
+        |b| {
+            b.iter(|| {
+                i = (i + 1) & 1023;
+                black_box(fs.intersect(inner, dirs[i]))
+            })
+        },
+    );
 }
 
 fn frames(c: &mut Criterion) {

@@ -14,7 +14,6 @@
 use std::collections::HashSet;
 use std::sync::{Mutex, OnceLock};
 
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::data::{Table, DISPERSION};
@@ -38,9 +37,9 @@ pub const VISIBLE_NM: (f64, f64) = (380.0, 780.0);
 /// The range over which n ≥ 1 is checked when a model's own valid range is wider, nm.
 pub const CHECK_NM: (f64, f64) = (360.0, 830.0);
 
-/// A refractive index law. Serialized as it is written in a sequence file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A refractive index law (a sequence file writes one as an
+/// [`IndexSpec`](crate::sequence::IndexSpec), which may also name a preset).
+#[derive(Clone, Debug, PartialEq)]
 pub enum IndexModel {
     /// The same index at every wavelength: no dispersion.
     Constant(f64),
@@ -53,7 +52,6 @@ pub enum IndexModel {
         /// Pairs (B_i, C_i).
         terms: Vec<(f64, f64)>,
         /// Coefficient of the λ² term (0 for most materials).
-        #[serde(default)]
         d: f64,
     },
     /// Two-term Cauchy through `nd` at the D line with Abbe number `vd`.

@@ -8,7 +8,7 @@
 
 use std::time::Duration;
 
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec4};
 use hecs::World;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::bvh2::Bvh2;
@@ -40,6 +40,9 @@ pub enum Surface {
         n_grid: Box<Smooth>,
         /// Beer–Lambert coefficient per unit length.
         absorption: Option<Box<Smooth>>,
+        /// The facet planes when the object is convex: rays inside it find their exit
+        /// without the BVH.
+        hull: Option<Box<Hull>>,
     },
     /// A mirror.
     Mirror {
@@ -129,6 +132,89 @@ pub struct CameraFrame {
     pub focus: f32,
 }
 
+/// The facet planes of a convex object in world space, four planes to a SIMD vector.
+///
+/// A ray inside a convex object can only leave it through one of its facets, and objects do
+/// not overlap, so its next hit is the nearest plane it moves toward:
+/// `t = min over n·d > 0 of (d_i − n·o) / (n·d)`. For a brilliant that is 23 four-wide steps
+/// instead of a BVH traversal, and it cannot hit the facet the ray started from.
+#[derive(Clone, Debug, Default)]
+pub struct Hull {
+    nx: Vec<Vec4>,
+    ny: Vec<Vec4>,
+    nz: Vec<Vec4>,
+    d: Vec<Vec4>,
+}
+
+impl Hull {
+    /// The hull of local planes under a transform with uniform scale.
+    pub fn new(planes: &[(Vec3, f32)], t: &Transform) -> Hull {
+        let mut world: Vec<(Vec3, f32)> = planes
+            .iter()
+            .map(|&(n, d)| {
+                let wn = (t.rotation * n).normalize();
+                (wn, d * t.scale + wn.dot(t.translation))
+            })
+            .collect();
+        // Padding planes have a zero normal: n·d = 0, so they are never chosen.
+        while !world.len().is_multiple_of(4) {
+            world.push((Vec3::ZERO, 1.0));
+        }
+        let mut h = Hull::default();
+        for q in world.chunks_exact(4) {
+            h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
+            h.ny.push(Vec4::new(q[0].0.y, q[1].0.y, q[2].0.y, q[3].0.y));
+            h.nz.push(Vec4::new(q[0].0.z, q[1].0.z, q[2].0.z, q[3].0.z));
+            h.d.push(Vec4::new(q[0].1, q[1].1, q[2].1, q[3].1));
+        }
+        h
+    }
+
+    /// Where a ray from inside leaves: distance and the outward normal of that facet.
+    #[inline]
+    pub fn exit(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3)> {
+        let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
+        let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
+        let inf = Vec4::splat(f32::INFINITY);
+        // Two independent accumulators halve the loop-carried select chain.
+        let (mut best0, mut best1) = (inf, inf);
+        // Chunk index per lane, as floats (exact for any realistic plane count).
+        let (mut at0, mut at1) = (Vec4::ZERO, Vec4::ZERO);
+        let mut index = Vec4::ZERO;
+        let planes = self
+            .nx
+            .iter()
+            .zip(&self.ny)
+            .zip(self.nz.iter().zip(&self.d));
+        for (k, ((nx, ny), (nz, pd))) in planes.enumerate() {
+            let den = *nx * dx + *ny * dy + *nz * dz;
+            let num = *pd - (*nx * ox + *ny * oy + *nz * oz);
+            let t = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+            if k.is_multiple_of(2) {
+                let closer = t.cmplt(best0);
+                best0 = Vec4::select(closer, t, best0);
+                at0 = Vec4::select(closer, index, at0);
+            } else {
+                let closer = t.cmplt(best1);
+                best1 = Vec4::select(closer, t, best1);
+                at1 = Vec4::select(closer, index, at1);
+            }
+            index += Vec4::ONE;
+        }
+        let closer = best1.cmplt(best0);
+        let best = Vec4::select(closer, best1, best0);
+        let at = Vec4::select(closer, at1, at0);
+        let (b, a) = (best.to_array(), at.to_array());
+        let lane = (1..4).fold(0, |k, l| if b[l] < b[k] { l } else { k });
+        if !b[lane].is_finite() {
+            return None;
+        }
+        let i = a[lane] as usize;
+        let n = Vec3::new(self.nx[i][lane], self.ny[i][lane], self.nz[i][lane]);
+        Some((b[lane].max(0.0), n))
+    }
+}
+
 /// Per-triangle data in BVH order.
 #[derive(Clone, Copy, Debug)]
 pub struct Prim {
@@ -164,7 +250,7 @@ pub struct FrameScene {
 
 impl FrameScene {
     /// Closest hit: distance and triangle index.
-    #[inline]
+    #[inline(always)]
     pub fn intersect(&self, o: Vec3, d: Vec3) -> Option<(f32, usize)> {
         let bvh = self.bvh.as_ref()?;
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
@@ -186,6 +272,15 @@ impl FrameScene {
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, tmax);
         let tris = &self.tris;
         !bvh.ray_traverse_miss(ray, |r, id| tris[id].intersect(r))
+    }
+
+    /// The hull of surface `s` if it is a convex dielectric.
+    #[inline]
+    pub fn hull(&self, s: u32) -> Option<&Hull> {
+        match self.surfaces.get(s as usize)? {
+            Surface::Dielectric { hull, .. } => hull.as_deref(),
+            _ => None,
+        }
     }
 
     /// Number of triangles.
@@ -309,6 +404,8 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
                     );
                 }
                 Surface::Dielectric {
+                    hull: (!g.mesh.planes.is_empty())
+                        .then(|| Box::new(Hull::new(&g.mesh.planes, t))),
                     disperses: d.model.disperses(),
                     n_const: d.model.n(587.6) as f32,
                     n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),

@@ -24,6 +24,9 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
     /// Facet id of each triangle.
     pub facets: Vec<u32>,
+    /// For a convex mesh built from half-spaces: its facet planes `n · x = d` (unit outward
+    /// `n`). Empty for meshes of unknown shape (OBJ files, emitters).
+    pub planes: Vec<(Vec3, f32)>,
 }
 
 impl Mesh {
@@ -299,7 +302,14 @@ fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
     if faces.iter().any(|(id, _)| *id == BOX) || faces.is_empty() {
         return Err(ShapeError::Unbounded);
     }
-    Ok(triangulate(&faces))
+    let mut mesh = triangulate(&faces);
+    // Keep the planes that made a face: the solid is exactly their intersection.
+    mesh.planes = planes
+        .iter()
+        .filter(|p| faces.iter().any(|(id, _)| *id == p.facet))
+        .map(|p| (p.n.as_vec3(), p.d as f32))
+        .collect();
+    Ok(mesh)
 }
 
 /// Sorts coplanar points counter-clockwise around `n` and merges duplicates.
@@ -683,5 +693,6 @@ fn icosphere(levels: u32) -> Mesh {
         facets: vec![0; tris.len()],
         positions: pos,
         triangles: tris,
+        planes: Vec::new(),
     }
 }

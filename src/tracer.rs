@@ -43,6 +43,8 @@ struct WhiteRay {
     o: Vec3,
     d: Vec3,
     depth: u32,
+    /// The convex object the ray travels inside, or [`OUTSIDE`].
+    inside: u32,
     throughput: Smooth,
 }
 
@@ -61,9 +63,27 @@ struct MonoRay {
     o: Vec3,
     d: Vec3,
     depth: u32,
+    /// The convex object the ray travels inside, or [`OUTSIDE`].
+    inside: u32,
     lambda: f32,
     kind: Mono,
     throughput: f32,
+}
+
+/// `inside` of a ray in the air (or in an object without a hull, found by the BVH).
+const OUTSIDE: u32 = u32::MAX;
+
+/// A ray's next surface: distance, the surface's outward normal, and its surface id.
+#[inline]
+fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3, u32)> {
+    if inside != OUTSIDE {
+        if let Some(h) = s.hull(inside) {
+            return h.exit(o, d).map(|(t, n)| (t, n, inside));
+        }
+    }
+    let (t, id) = s.intersect(o, d)?;
+    let prim = s.prims[id];
+    Some((t, prim.normal, prim.surface))
 }
 
 /// Per-thread ray stacks, reused across samples.
@@ -165,6 +185,7 @@ impl<'a> Tracer<'a> {
                 o,
                 d,
                 depth: 0,
+                inside: OUTSIDE,
                 throughput: Smooth::constant(1.0),
             },
             &mut w,
@@ -192,17 +213,16 @@ impl<'a> Tracer<'a> {
     fn white_ray(&self, r: WhiteRay, w: &mut Walk, camera: bool) {
         let s = self.scene;
         w.n.rays += 1;
-        let Some((t, id)) = s.intersect(r.o, r.d) else {
+        let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
             w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
             return;
         };
         w.out.hit |= camera;
-        let prim = s.prims[id];
         let p = r.o + t * r.d;
-        let entering = r.d.dot(prim.normal) < 0.0;
+        let entering = r.d.dot(normal) < 0.0;
         // The normal on the side the ray arrives from.
-        let ns = if entering { prim.normal } else { -prim.normal };
-        match &s.surfaces[prim.surface as usize] {
+        let ns = if entering { normal } else { -normal };
+        match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
                     w.out.xyz += white_emission(
@@ -217,6 +237,7 @@ impl<'a> Tracer<'a> {
                 self.push_white(
                     w,
                     Bounce {
+                        inside: OUTSIDE,
                         p,
                         ns,
                         d: reflect(r.d, ns),
@@ -240,7 +261,9 @@ impl<'a> Tracer<'a> {
                 n_const,
                 n_grid,
                 absorption,
+                hull,
             } => {
+                let media = Media::at(surface, hull.is_some(), entering);
                 let mut tp = r.throughput;
                 if !entering {
                     if let Some(a) = absorption {
@@ -251,6 +274,7 @@ impl<'a> Tracer<'a> {
                 }
                 let cos_i = -r.d.dot(ns);
                 let refl = Bounce {
+                    inside: media.reflected,
                     p,
                     ns,
                     d: reflect(r.d, ns),
@@ -258,6 +282,7 @@ impl<'a> Tracer<'a> {
                 };
                 if *disperses {
                     let hit = SplitAt {
+                        media,
                         p,
                         d: r.d,
                         ns,
@@ -277,7 +302,12 @@ impl<'a> Tracer<'a> {
                     Some((dt, _)) => {
                         let f = fresnel_dielectric(cos_i, eta);
                         self.push_white(w, refl, tp.scale(f));
-                        self.push_white(w, Bounce { d: dt, ..refl }, tp.scale(1.0 - f));
+                        let b = Bounce {
+                            d: dt,
+                            inside: media.refracted,
+                            ..refl
+                        };
+                        self.push_white(w, b, tp.scale(1.0 - f));
                     }
                 }
             }
@@ -296,6 +326,7 @@ impl<'a> Tracer<'a> {
         self.push_white(
             w,
             Bounce {
+                inside: h.media.reflected,
                 p: h.p,
                 ns: h.ns,
                 d: reflect(h.d, h.ns),
@@ -329,6 +360,7 @@ impl<'a> Tracer<'a> {
                 o: h.p - h.ns * s.eps,
                 d: dt,
                 depth: h.depth + 1,
+                inside: h.media.refracted,
                 lambda,
                 kind,
                 throughput: weight,
@@ -361,6 +393,7 @@ impl<'a> Tracer<'a> {
             o: b.origin(self.scene.eps),
             d: b.d,
             depth: b.depth + 1,
+            inside: b.inside,
             throughput: tp,
         });
     }
@@ -378,6 +411,7 @@ impl<'a> Tracer<'a> {
         w.scratch.mono.push(MonoRay {
             o: b.origin(self.scene.eps),
             d: b.d,
+            inside: b.inside,
             depth: b.depth + 1,
             throughput: weight,
             ..*r
@@ -397,21 +431,21 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         w.n.rays += 1;
         w.n.mono_casts += 1;
-        let Some((t, id)) = s.intersect(r.o, r.d) else {
+        let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
             w.out.xyz += (r.throughput * self.mono_emission(&s.background, &r)) * cmf(r.lambda);
             return;
         };
-        let prim = s.prims[id];
         let p = r.o + t * r.d;
-        let entering = r.d.dot(prim.normal) < 0.0;
-        let ns = if entering { prim.normal } else { -prim.normal };
+        let entering = r.d.dot(normal) < 0.0;
+        let ns = if entering { normal } else { -normal };
         let refl = Bounce {
+            inside: OUTSIDE,
             p,
             ns,
             d: reflect(r.d, ns),
             depth: r.depth,
         };
-        match &s.surfaces[prim.surface as usize] {
+        match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
                     let e = &s.lights[*light as usize].emission;
@@ -433,8 +467,16 @@ impl<'a> Tracer<'a> {
                 w.out.xyz += (weight * sum) * cmf(r.lambda);
             }
             Surface::Dielectric {
-                model, absorption, ..
+                model,
+                absorption,
+                hull,
+                ..
             } => {
+                let media = Media::at(surface, hull.is_some(), entering);
+                let refl = Bounce {
+                    inside: media.reflected,
+                    ..refl
+                };
                 let mut weight = r.throughput;
                 if !entering {
                     if let Some(a) = absorption {
@@ -451,7 +493,12 @@ impl<'a> Tracer<'a> {
                     Some((dt, _)) => {
                         let f = fresnel_dielectric(-r.d.dot(ns), eta);
                         self.push_mono(w, &r, refl, weight * f);
-                        self.push_mono(w, &r, Bounce { d: dt, ..refl }, weight * (1.0 - f));
+                        let b = Bounce {
+                            d: dt,
+                            inside: media.refracted,
+                            ..refl
+                        };
+                        self.push_mono(w, &r, b, weight * (1.0 - f));
                     }
                 }
             }
@@ -489,9 +536,39 @@ impl<'a> Tracer<'a> {
     }
 }
 
+/// Which object the reflected and the refracted ray travel inside after a dielectric hit.
+#[derive(Clone, Copy)]
+struct Media {
+    reflected: u32,
+    refracted: u32,
+}
+
+impl Media {
+    /// At a hit on dielectric `surface` (convex if it has a hull): entering, the reflection
+    /// stays outside and the refraction goes in; leaving, the reverse. Objects without a hull
+    /// are left to the BVH.
+    #[inline]
+    fn at(surface: u32, convex: bool, entering: bool) -> Media {
+        let inner = if convex { surface } else { OUTSIDE };
+        if entering {
+            Media {
+                reflected: OUTSIDE,
+                refracted: inner,
+            }
+        } else {
+            Media {
+                reflected: inner,
+                refracted: OUTSIDE,
+            }
+        }
+    }
+}
+
 /// Where a secondary ray leaves from.
 #[derive(Clone, Copy)]
 struct Bounce {
+    /// The object the new ray travels inside, or [`OUTSIDE`].
+    inside: u32,
     p: Vec3,
     /// Normal on the incident side.
     ns: Vec3,
@@ -515,6 +592,7 @@ impl Bounce {
 
 /// A white ray's hit on a dispersive surface.
 struct SplitAt {
+    media: Media,
     p: Vec3,
     d: Vec3,
     ns: Vec3,

@@ -149,3 +149,94 @@ fn emitters_face_their_emission_direction() {
     assert_closed(&sphere, "sphere");
     assert!((sphere.area() - 4.0 * std::f32::consts::PI).abs() < 0.03 * 4.0 * std::f32::consts::PI);
 }
+
+#[test]
+fn convex_meshes_carry_the_planes_that_bound_them() {
+    for shape in [
+        Shape::Cube { size: 1.3 },
+        Shape::Octahedron { radius: 1.0 },
+        Shape::HexPyramid {
+            radius: 1.0,
+            height: 0.7,
+        },
+        Shape::Prism {
+            apex_deg: 40.0,
+            height: 1.0,
+            length: 2.0,
+        },
+        Shape::Brilliant(Brilliant::default()),
+    ] {
+        let m = gem_mesh(&shape).unwrap();
+        assert_eq!(
+            m.planes.len(),
+            m.facet_count(),
+            "{shape:?}: one plane per facet"
+        );
+        for p in &m.positions {
+            let on = m
+                .planes
+                .iter()
+                .filter(|(n, d)| (n.dot(*p) - d).abs() < 1e-4)
+                .count();
+            assert!(
+                m.planes.iter().all(|(n, d)| n.dot(*p) <= d + 1e-4),
+                "{shape:?}: inside all planes"
+            );
+            assert!(
+                on >= 3,
+                "{shape:?}: a vertex is a corner of at least three facets"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_hull_exit_agrees_with_the_bvh() {
+    // A brilliant turned and moved: rays from points inside it leave through the same facet
+    // at the same distance whether found from the planes or through the BVH.
+    let s = crate::util::scene(
+        r#"(name: "hull", camera: (position: (0, 0, 5)),
+            gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")),
+                    transform: (translation: (0.3, -0.2, 0.1), rotation_deg: (20, 35, -10), scale: 1.7))])"#,
+    );
+    let fs = gemfire::frame_scene::extract(&s.world, &s.background, 1.0);
+    let gem = (0..fs.surfaces.len() as u32)
+        .find(|&k| fs.hull(k).is_some())
+        .unwrap();
+    let hull = fs.hull(gem).unwrap();
+    let centre = glam::Vec3::new(0.3, -0.2, 0.1);
+    let mut checked = 0;
+    for i in 0..2000u32 {
+        // Spread origins through the stone and directions over the sphere.
+        let a = i as f32 * 2.399_963;
+        let z = 1.0 - 2.0 * (i as f32 + 0.5) / 2000.0;
+        let r = (1.0 - z * z).sqrt();
+        let d = glam::Vec3::new(r * a.cos(), z, r * a.sin());
+        let o = centre
+            + 0.25
+                * glam::Vec3::new(
+                    (i as f32 * 0.37).sin(),
+                    (i as f32 * 0.11).cos() * 0.3,
+                    (i as f32 * 0.73).cos(),
+                );
+        let (t_hull, n_hull) = hull.exit(o, d).expect("a ray inside leaves");
+        let (t_bvh, id) = fs.intersect(o, d).expect("the BVH finds the exit too");
+        assert!(
+            (t_hull - t_bvh).abs() < 1e-4 * t_bvh.max(1.0),
+            "ray {i}: {t_hull} vs {t_bvh}"
+        );
+        let n_bvh = fs.prims[id].normal;
+        // Where the exit point is on an edge either facet is right.
+        let p = o + t_bvh * d;
+        if n_hull.dot(n_bvh) < 0.9999 {
+            let on_both = (0..fs.prims.len())
+                .filter(|&k| fs.prims[k].normal.dot(n_hull) > 0.9999)
+                .count()
+                > 0;
+            assert!(on_both, "ray {i} at {p}: normals {n_hull} vs {n_bvh}");
+        } else {
+            checked += 1;
+        }
+    }
+    assert!(checked > 1900, "{checked} of 2000 exits on the same facet");
+}

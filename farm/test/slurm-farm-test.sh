@@ -17,8 +17,9 @@ work=$(mktemp -d /tmp/gemfire-slurm.XXXXXX)
 passed=0
 failed=0
 cleanup() {
-    bash "$root/farm/slurm/cluster.sh" stop "$work/cluster" || true
+    bash "$root/farm/slurm/cluster.sh" stop "$work/cluster" 2>/dev/null || true
     rm -rf "$work"
+    echo "farm: $passed passed, $failed failed"
 }
 trap cleanup EXIT
 check() {
@@ -29,7 +30,11 @@ check() {
     fi
 }
 
-bash "$root/farm/slurm/cluster.sh" start "$work/cluster"
+if ! bash "$root/farm/slurm/cluster.sh" start "$work/cluster"; then
+    echo "FAILED: Slurm did not start"
+    failed=$((failed + 1))
+    exit 1
+fi
 export SLURM_CONF="$work/cluster/slurm.conf"
 export GEMFIRE="$gemfire"
 cd "$work"
@@ -103,5 +108,4 @@ check "the next submission renders the cancelled frame" \
     '[ -s slow/farm.0000.exr ] && "$gemfire" preview slow/farm.0000.exr -o slow/f0.png'
 check "and leaves no temporary file" '[ "$(ls -A slow | grep -c "\.tmp$" || true)" -eq 0 ]'
 
-echo "slurm farm test: $passed passed, $failed failed"
 [ "$failed" -eq 0 ]
