@@ -242,8 +242,6 @@ pub struct FrameScene {
     pub background: Emission,
     /// The camera.
     pub camera: CameraFrame,
-    /// Offset for spawned rays, scaled to the scene.
-    pub eps: f32,
     /// Seconds spent building the BVH.
     pub bvh_seconds: f64,
 }
@@ -423,20 +421,6 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
     }
 
-    // Scene size sets the ray offset.
-    let (lo, hi) = tris.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(lo, hi), t| {
-            let (a, b, c) = (Vec3::from(t.v0), Vec3::from(t.v1), Vec3::from(t.v2));
-            (lo.min(a).min(b).min(c), hi.max(a).max(b).max(c))
-        },
-    );
-    let extent = if tris.is_empty() {
-        1.0
-    } else {
-        (hi - lo).max_element().max(1e-3)
-    };
-
     let start = std::time::Instant::now();
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
@@ -487,7 +471,6 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
                 .focus_distance
                 .unwrap_or(cam.position.distance(cam.target)),
         },
-        eps: 1e-4 * extent,
         bvh_seconds,
     }
 }

@@ -73,6 +73,14 @@ struct MonoRay {
 /// `inside` of a ray in the air (or in an object without a hull, found by the BVH).
 const OUTSIDE: u32 = u32::MAX;
 
+/// How far a spawned ray starts from the surface it leaves: well above the rounding error of
+/// a hit point's coordinates (2⁻²³ of their magnitude) yet small against any facet, so a
+/// ray neither re-hits the facet it leaves nor skips a measurable path through the stone.
+#[inline]
+fn offset(p: Vec3) -> f32 {
+    1e-5 * (1.0 + p.abs().max_element())
+}
+
 /// A ray's next surface: distance, the surface's outward normal, and its surface id.
 #[inline]
 fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3, u32)> {
@@ -357,7 +365,7 @@ impl<'a> Tracer<'a> {
                 return;
             }
             w.scratch.mono.push(MonoRay {
-                o: h.p - h.ns * s.eps,
+                o: h.p - h.ns * offset(h.p),
                 d: dt,
                 depth: h.depth + 1,
                 inside: h.media.refracted,
@@ -390,7 +398,7 @@ impl<'a> Tracer<'a> {
             return;
         }
         w.scratch.white.push(WhiteRay {
-            o: b.origin(self.scene.eps),
+            o: b.origin(),
             d: b.d,
             depth: b.depth + 1,
             inside: b.inside,
@@ -409,7 +417,7 @@ impl<'a> Tracer<'a> {
             return;
         }
         w.scratch.mono.push(MonoRay {
-            o: b.origin(self.scene.eps),
+            o: b.origin(),
             d: b.d,
             inside: b.inside,
             depth: b.depth + 1,
@@ -512,7 +520,8 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         let e = &s.lights[j];
         let m = self.settings.shadow_samples;
-        let o = p + ns * s.eps;
+        let eps = offset(p);
+        let o = p + ns * eps;
         let mut g = 0.0;
         for k in 0..m {
             let u = (k as f32 + w.sampler.next_light()) / m as f32;
@@ -528,7 +537,7 @@ impl<'a> Tracer<'a> {
             }
             w.n.rays += 1;
             w.n.shadow_rays += 1;
-            if !s.occluded(o, wn, dist * (1.0 - 1e-4) - s.eps) {
+            if !s.occluded(o, wn, dist * (1.0 - 1e-4) - eps) {
                 g += cos_p * cos_l / d2;
             }
         }
@@ -580,7 +589,8 @@ struct Bounce {
 impl Bounce {
     /// The hit point nudged to the side the new ray leaves from.
     #[inline]
-    fn origin(&self, eps: f32) -> Vec3 {
+    fn origin(&self) -> Vec3 {
+        let eps = offset(self.p);
         let side = if self.d.dot(self.ns) > 0.0 {
             self.ns
         } else {

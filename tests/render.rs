@@ -226,3 +226,101 @@ fn a_frame_is_bit_identical_on_one_and_two_threads_and_in_any_frame_order() {
     );
     assert_ne!(one, encode(1, &[2]), "another frame differs");
 }
+
+#[test]
+fn thin_lens_rays_of_a_pixel_meet_on_the_focus_plane() {
+    let s = scene(
+        r#"(name: "lens", output: (resolution: (40, 30)),
+            camera: (position: (0, 1, 6), target: (0, 0, 0), aperture: 0.2, focus_distance: 4.0),
+            gems: [(shape: Cube(), material: Diffuse(albedo: Constant(0.5)))])"#,
+    );
+    let fs = gemfire::frame_scene::extract(&s.world, &s.background, 40.0 / 30.0);
+    let settings = s.spec.tracer.clone();
+    let tracer = gemfire::tracer::Tracer::new(&fs, &settings);
+    let c = fs.camera;
+    for (px, py) in [(20.5f32, 15.5f32), (3.2, 27.9), (38.0, 1.0)] {
+        let mut points = Vec::new();
+        let mut origins = Vec::new();
+        for k in 0..16 {
+            let sampler = gemfire::sampler::Sampler::new(0, 0, (px * 100.0) as u32, k);
+            let (o, d) = tracer.camera_ray(px, py, 40, 30, &sampler);
+            // Intersect with the plane at focus distance along the view axis.
+            let t = (c.focus - (o - c.origin).dot(c.forward)) / d.dot(c.forward);
+            points.push(o + t * d);
+            origins.push(o);
+        }
+        for p in &points {
+            assert!(
+                p.distance(points[0]) < 1e-4,
+                "rays of a pixel meet in focus: {p} vs {}",
+                points[0]
+            );
+        }
+        let spread = origins
+            .iter()
+            .map(|o| o.distance(c.origin))
+            .fold(0.0f32, f32::max);
+        assert!(
+            spread > 0.05 && spread <= 0.2 + 1e-5,
+            "origins spread over the aperture: {spread}"
+        );
+    }
+}
+
+#[test]
+fn a_mirror_reflects_its_reflectance_and_a_lambertian_plane_its_form_factor() {
+    // A 45° mirror of reflectance 0.5 shows a uniform emitter of luminance 1 at Y = 0.5.
+    let (film, _) = render(
+        r#"(name: "mirror", output: (resolution: (8, 8)), tracer: (spp: 4),
+            camera: (position: (0, 0, 5), target: (0, 0, 0), fov_deg: 4.0),
+            lights: [(shape: Rect(width: 10, height: 10), emission: (spectrum: E, strength: Radiance(1.0)),
+                      transform: (translation: (5, 0, 0)), target: (0, 0, 0))],
+            gems: [(shape: Slab(width: 2, height: 2, depth: 0.1), material: Mirror(reflectance: Constant(0.5)),
+                    transform: (rotation_deg: (0, 45, 0)))])"#,
+        0,
+    );
+    for p in &film.rgba {
+        let (_, _, y) = xy_of_rgb(*p);
+        assert!((y - 0.5).abs() < 1e-3, "mirror: Y = {y}");
+    }
+    // A Lambertian plane of albedo ρ a height h below a disk emitter of radius R and
+    // radiance L: on the axis, reflected radiance = ρ L R² / (R² + h²) (the disk's form
+    // factor). Here ρ = 0.5, L = 1, R = h = 1: 0.25.
+    let (film, rec) = render(
+        r#"(name: "lambert", output: (resolution: (4, 4)), tracer: (spp: 64, shadow_samples: 16),
+            camera: (position: (2.5, 0.6, 0), target: (0, 0.05, 0), fov_deg: 0.5),
+            lights: [(shape: Disk(radius: 1), emission: (spectrum: E, strength: Radiance(1.0)),
+                      transform: (translation: (0, 1.05, 0)), target: (0, -10, 0))],
+            gems: [(shape: Slab(width: 4, height: 0.1, depth: 4), material: Diffuse(albedo: Constant(0.5)))])"#,
+        0,
+    );
+    assert!(rec.counters.shadow_rays > 0);
+    let mean: f32 = film.rgba.iter().map(|p| xy_of_rgb(*p).2).sum::<f32>() / film.rgba.len() as f32;
+    // The 48-segment disk has 0.3 % less area than the circle.
+    assert!(
+        (mean - 0.25).abs() < 0.01 * 0.25,
+        "Lambertian plane: Y = {mean} vs 0.25"
+    );
+}
+
+#[test]
+fn absorption_follows_beer_lambert_along_the_path_inside() {
+    // n = 1 removes Fresnel reflection: T = exp(−σ d) for σ = 1.2 per unit over d = 0.5.
+    let material = r#"(shape: Slab(width: 4, height: 4, depth: 0.5),
+        material: Dielectric(index: Constant(1.0), absorption: Constant(1.2)))"#;
+    let (open, _) = render(&slab_scene("", "Stratified", 4, "E", 12), 0);
+    let (film, _) = render(&slab_scene(material, "Stratified", 4, "E", 12), 0);
+    let want = (-1.2f32 * 0.5).exp();
+    for (a, b) in film.rgba.iter().zip(&open.rgba) {
+        let t = xy_of_rgb(*a).2 / xy_of_rgb(*b).2;
+        assert!((t - want).abs() < 1e-3, "T = {t} vs {want}");
+    }
+    // The same law in a dispersive stone, on the monochromatic rays: a red-absorbing body
+    // (σ rising toward long wavelengths) tints white light blue-green.
+    let tinted = r#"(shape: Slab(width: 4, height: 4, depth: 0.5),
+        material: Dielectric(index: Preset("n-bk7"), absorption: Table([(380, 0.0), (550, 0.2), (780, 4.0)])))"#;
+    let (film, rec) = render(&slab_scene(tinted, "Stratified", 8, "E", 12), 0);
+    assert!(rec.counters.splits > 0);
+    let p = film.rgba[film.rgba.len() / 2];
+    assert!(p[2] > 1.5 * p[0], "blue exceeds red: {p:?}");
+}
