@@ -169,16 +169,18 @@ pub fn is_complete_frame(path: &Path, width: u32, height: u32) -> bool {
     Film::read_exr(path).is_ok_and(|f| f.width == width && f.height == height)
 }
 
+/// Creates `path` with `bytes` and waits until they are on disk.
+pub fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut f = File::create(path)?;
+    f.write_all(bytes)?;
+    f.sync_all()
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
 /// then renamed. On failure the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let tmp = temp_path(path);
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
+    let result = write_synced(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }

@@ -4,7 +4,7 @@
 //! scene, trace its tiles in parallel with rayon, then (after the render) encode the EXR,
 //! write it atomically and append the frame's statistics line.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -16,7 +16,9 @@ use rayon::prelude::*;
 
 use crate::animation::run_systems;
 use crate::colour::xyz_to_srgb_matrix;
-use crate::film::{frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, Film};
+use crate::film::{
+    frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, write_synced, Film,
+};
 use crate::frame_scene::{extract, FrameScene};
 use crate::preview::write_preview;
 use crate::resolve::Scene;
@@ -307,12 +309,6 @@ fn check_output_dir(dir: &Path) -> Result<(), RenderError> {
     std::fs::write(&probe, b"").map_err(io)?;
     std::fs::remove_file(&probe).map_err(io)?;
     Ok(())
-}
-
-fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut f = std::fs::File::create(path)?;
-    f.write_all(bytes)?;
-    f.sync_all()
 }
 
 /// Renders `frames` of `scene`: one EXR per frame and one statistics record per frame.

@@ -91,7 +91,6 @@ pub struct FrameRecord {
 /// again (after `--overwrite`, or after a crash between its record and its image) still has
 /// exactly one record.
 pub fn upsert_record(path: &std::path::Path, record: &FrameRecord) -> std::io::Result<()> {
-    use std::io::Write;
     let lock_path = path.with_file_name(format!(
         "{}.lock",
         path.file_name()
@@ -122,17 +121,7 @@ pub fn upsert_record(path: &std::path::Path, record: &FrameRecord) -> std::io::R
     }
     out.push_str(&serde_json::to_string(record).map_err(std::io::Error::other)?);
     out.push('\n');
-    let tmp = crate::film::temp_path(path);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(out.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::film::write_atomic(path, out.as_bytes())
 }
 
 /// Reads every record of a statistics file (or of every `*.stats.jsonl` in a directory),
