@@ -18,7 +18,7 @@ use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
 use crate::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
-use crate::dispersion::{warn_outside_range, IndexModel};
+use crate::dispersion::IndexModel;
 use crate::sequence::Strength;
 use crate::spectrum::{Smooth, Spectrum};
 
@@ -394,13 +394,6 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => {
-                if d.model.disperses() {
-                    warn_outside_range(
-                        &d.name,
-                        d.valid_nm,
-                        (STRATA_NM.0 as f64, STRATA_NM.1 as f64),
-                    );
-                }
                 Surface::Dielectric {
                     hull: (!g.mesh.planes.is_empty())
                         .then(|| Box::new(Hull::new(&g.mesh.planes, t))),

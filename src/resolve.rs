@@ -15,6 +15,7 @@ use crate::components::{
     Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
     SpawnOrder, Transform, Turntable,
 };
+use crate::frame_scene::STRATA_NM;
 use crate::illuminant;
 use crate::obj::load_obj;
 use crate::sequence::{
