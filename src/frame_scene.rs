@@ -393,17 +393,14 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     for (_, t, g) in &gems {
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
-            Material::Dielectric(d) => {
-                Surface::Dielectric {
-                    hull: (!g.mesh.planes.is_empty())
-                        .then(|| Box::new(Hull::new(&g.mesh.planes, t))),
-                    disperses: d.model.disperses(),
-                    n_const: d.model.n(587.6) as f32,
-                    n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),
-                    absorption: d.absorption.map(Box::new),
-                    model: d.model.clone(),
-                }
-            }
+            Material::Dielectric(d) => Surface::Dielectric {
+                hull: (!g.mesh.planes.is_empty()).then(|| Box::new(Hull::new(&g.mesh.planes, t))),
+                disperses: d.model.disperses(),
+                n_const: d.model.n(587.6) as f32,
+                n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),
+                absorption: d.absorption.map(Box::new),
+                model: d.model.clone(),
+            },
             Material::Mirror { reflectance } => Surface::Mirror {
                 reflectance: Box::new(*reflectance),
             },

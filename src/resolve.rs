@@ -520,6 +520,11 @@ fn check_material(c: &Check, field: &str, m: &MaterialSpec) -> Result<Material, 
             model
                 .validate(valid_nm)
                 .map_err(|e| c.err(&f, e.to_string()))?;
+            if model.disperses() {
+                // Split rays sample the strata range; say once if the data do not cover it.
+                let used = (STRATA_NM.0 as f64, STRATA_NM.1 as f64);
+                crate::dispersion::warn_outside_range(&name, valid_nm, used);
+            }
             let absorption = match absorption {
                 Some(a) => Some(c.smooth(&format!("{field}.absorption"), a, false)?),
                 None => None,
