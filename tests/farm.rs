@@ -418,3 +418,37 @@ fn stats_previews_sheets_and_heatmaps() {
         "a hot spot"
     );
 }
+
+#[test]
+fn a_failing_write_is_exit_1_naming_the_file_and_keeps_completed_frames() {
+    // A file-size limit stands in for a full disk: with SIGXFSZ ignored (inherited through
+    // exec), writes past the limit fail with EFBIG, through the same error path as ENOSPC.
+    let (_d, file, out) = setup(SEQ);
+    let (code, _, err) = render(&file, &out, &["--frames", "0-1"]);
+    assert_eq!(code, 0, "{err}");
+    let before: Vec<Vec<u8>> = (0..2)
+        .map(|f| std::fs::read(Path::new(&out).join(format!("farm.{f:04}.exr"))).unwrap())
+        .collect();
+    let limit_kib = before[0].len() / 1024 / 2;
+    let script = format!(
+        "trap '' XFSZ; ulimit -f {limit_kib}; exec '{}' render '{file}' --out '{out}' --frames 0-3",
+        env!("CARGO_BIN_EXE_gemfire")
+    );
+    let o = Command::new("bash").args(["-c", &script]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("farm.0002.exr"),
+        "the message names the file: {err}"
+    );
+    for f in 0..2 {
+        let now = std::fs::read(Path::new(&out).join(format!("farm.{f:04}.exr"))).unwrap();
+        assert_eq!(now, before[f], "completed frame {f} stays");
+    }
+    let names = exr_names(&out);
+    assert_eq!(
+        names,
+        ["farm.0000.exr", "farm.0001.exr"],
+        "no partial frame, no temporary file"
+    );
+}
