@@ -441,9 +441,9 @@ fn a_failing_write_is_exit_1_naming_the_file_and_keeps_completed_frames() {
         err.contains("farm.0002.exr"),
         "the message names the file: {err}"
     );
-    for f in 0..2 {
+    for (f, old) in before.iter().enumerate() {
         let now = std::fs::read(Path::new(&out).join(format!("farm.{f:04}.exr"))).unwrap();
-        assert_eq!(now, before[f], "completed frame {f} stays");
+        assert_eq!(&now, old, "completed frame {f} stays");
     }
     let names = exr_names(&out);
     assert_eq!(
