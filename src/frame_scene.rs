@@ -298,6 +298,18 @@ fn bvh_params() -> BvhBuildParams {
     }
 }
 
+/// The posed entities with component `T`, in the order of the sequence file whatever the
+/// ECS storage order.
+fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, T)> {
+    let mut v: Vec<(SpawnOrder, Transform, T)> = world
+        .query::<(&SpawnOrder, &Transform, &T)>()
+        .iter()
+        .map(|(o, t, c)| (*o, *t, c.clone()))
+        .collect();
+    v.sort_by_key(|e| e.0);
+    v.into_iter().map(|(_, t, c)| (t, c)).collect()
+}
+
 /// Builds the frame scene from the posed world.
 pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
     let mut tris: Vec<Triangle> = Vec::new();
@@ -306,13 +318,8 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
 
     // Distinct line wavelengths, in a fixed order.
     let mut lines: Vec<f32> = background.spikes().iter().map(|s| s.lambda).collect();
-    let mut lights_in: Vec<(SpawnOrder, Transform, Light)> = world
-        .query::<(&SpawnOrder, &Transform, &Light)>()
-        .iter()
-        .map(|(o, t, l)| (*o, *t, l.clone()))
-        .collect();
-    lights_in.sort_by_key(|l| l.0);
-    for (_, _, l) in &lights_in {
+    let lights_in: Vec<(Transform, Light)> = in_spawn_order(world);
+    for (_, l) in &lights_in {
         lines.extend(l.spectrum.spikes().iter().map(|s| s.lambda));
     }
     lines.sort_by(f32::total_cmp);
@@ -347,7 +354,7 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
 
     let mut lights = Vec::new();
     let mut has_smooth_emission = !background.smooth.is_zero();
-    for (_, t, l) in &lights_in {
+    for (t, l) in &lights_in {
         let surface = surfaces.len() as u32;
         surfaces.push(Surface::Emitter {
             light: lights.len() as u32,
@@ -384,13 +391,8 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         });
     }
 
-    let mut gems: Vec<(SpawnOrder, Transform, Gem)> = world
-        .query::<(&SpawnOrder, &Transform, &Gem)>()
-        .iter()
-        .map(|(o, t, g)| (*o, *t, g.clone()))
-        .collect();
-    gems.sort_by_key(|g| g.0);
-    for (_, t, g) in &gems {
+    let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
+    for (t, g) in &gems {
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {

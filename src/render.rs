@@ -24,7 +24,7 @@ use crate::preview::write_preview;
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
-use crate::stats::upsert_record;
+use crate::stats::{mrays, totals, upsert_record, Derived};
 use crate::stats::{Counters, FrameRecord};
 use crate::tracer::{Scratch, Tracer};
 
@@ -205,7 +205,7 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
         wavelengths: scene.spec.tracer.wavelengths,
         seconds,
         build_seconds,
-        mrays_per_s: counters.rays as f64 / seconds.max(1e-9) / 1e6,
+        mrays_per_s: mrays(counters.rays, seconds),
         counters,
     };
     Some((film, record))
@@ -450,20 +450,8 @@ pub fn run(
 
 /// The end-of-run table: totals, the share of monochromatic rays, splits per camera ray.
 pub fn summary_table(records: &[FrameRecord]) -> String {
-    let mut t = Counters::default();
-    let mut secs = 0.0;
-    for r in records {
-        t += r.counters;
-        secs += r.seconds;
-    }
-    let pct = |a: u64, b: u64| {
-        if b == 0 {
-            0.0
-        } else {
-            100.0 * a as f64 / b as f64
-        }
-    };
-    let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    let (t, secs) = totals(records);
+    let d = Derived::of(&t);
     format!(
         "\n{:<28}{:>14}\n{:<28}{:>14.2}\n{:<28}{:>14.2}\n{:<28}{:>14}\n{:<28}{:>14}\n{:<28}{:>14}\n\
          {:<28}{:>14}\n{:<28}{:>13.1}%\n{:<28}{:>14.3}\n{:<28}{:>14}\n{:<28}{:>14}\n{:<28}{:>14}\n",
@@ -472,7 +460,7 @@ pub fn summary_table(records: &[FrameRecord]) -> String {
         "seconds (tracing)",
         secs,
         "Mrays/s",
-        t.rays as f64 / secs.max(1e-9) / 1e6,
+        mrays(t.rays, secs),
         "camera rays",
         t.camera_rays,
         "rays (all kinds)",
@@ -482,9 +470,9 @@ pub fn summary_table(records: &[FrameRecord]) -> String {
         "monochromatic rays created",
         t.mono_rays,
         "rays that were monochromatic",
-        pct(t.mono_casts, t.rays),
+        100.0 * d.split_ray_share,
         "splits per camera ray",
-        ratio(t.splits, t.camera_rays),
+        d.splits_per_camera_ray,
         "total internal reflections",
         t.tir,
         "cut (depth / weight)",

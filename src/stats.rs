@@ -191,16 +191,32 @@ impl Derived {
     }
 }
 
-/// The per-frame table and totals of `gemfire stats`.
-pub fn report(records: &[FrameRecord], format: Format) -> String {
-    use std::fmt::Write;
+/// The summed counters and tracing seconds of a set of frames.
+pub fn totals(records: &[FrameRecord]) -> (Counters, f64) {
     let mut total = Counters::default();
     let mut seconds = 0.0;
     for r in records {
         total += r.counters;
         seconds += r.seconds;
     }
-    let mrays = |rays: u64, s: f64| rays as f64 / s.max(1e-9) / 1e6;
+    (total, seconds)
+}
+
+/// Million rays per second.
+pub fn mrays(rays: u64, seconds: f64) -> f64 {
+    rays as f64 / seconds.max(1e-9) / 1e6
+}
+
+/// The per-frame table and totals of `gemfire stats`.
+pub fn report(records: &[FrameRecord], format: Format) -> String {
+    use std::fmt::Write;
+    let (total, seconds) = totals(records);
+    // One row per frame, then the totals.
+    let rows: Vec<(String, f64, &Counters)> = records
+        .iter()
+        .map(|r| (r.frame.to_string(), r.seconds, &r.counters))
+        .chain(std::iter::once(("total".to_string(), seconds, &total)))
+        .collect();
     let mut out = String::new();
     match format {
         Format::Json => {
@@ -228,7 +244,7 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
         }
         Format::Csv => {
             out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share\n");
-            let mut row = |name: String, s: f64, c: &Counters| {
+            let mut row = |name: &str, s: f64, c: &Counters| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
@@ -244,10 +260,9 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     d.split_ray_share
                 );
             };
-            for r in records {
-                row(r.frame.to_string(), r.seconds, &r.counters);
+            for (name, s, c) in &rows {
+                row(name, *s, c);
             }
-            row("total".into(), seconds, &total);
         }
         Format::Table => {
             let _ = writeln!(
@@ -264,7 +279,7 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                 "split time",
                 "split rays"
             );
-            let mut row = |name: String, s: f64, c: &Counters| {
+            let mut row = |name: &str, s: f64, c: &Counters| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
@@ -279,10 +294,9 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     100.0 * d.split_ray_share
                 );
             };
-            for r in records {
-                row(r.frame.to_string(), r.seconds, &r.counters);
+            for (name, s, c) in &rows {
+                row(name, *s, c);
             }
-            row("total".into(), seconds, &total);
         }
     }
     out
