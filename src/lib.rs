@@ -23,6 +23,7 @@ pub mod film;
 pub mod frame_scene;
 pub mod frames;
 pub mod illuminant;
+pub mod input;
 pub mod materials_cmd;
 pub mod obj;
 pub mod optics;
