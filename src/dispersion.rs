@@ -34,7 +34,9 @@ const LINE_G: f64 = 430.8;
 
 /// The visible range in which a Sellmeier pole is not allowed, nm.
 pub const VISIBLE_NM: (f64, f64) = (380.0, 780.0);
-/// The range over which n ≥ 1 is checked when a model's own valid range is wider, nm.
+/// Every wavelength a ray can be traced at, nm: the strata (380–780), spectral lines and the
+/// 5 nm grid a split's reflection is weighted on (360–830). A sequence's index laws are
+/// checked over all of it.
 pub const CHECK_NM: (f64, f64) = (360.0, 830.0);
 
 /// A refractive index law (a sequence file writes one as an
@@ -74,11 +76,26 @@ pub enum DispersionError {
         /// The value.
         n: f64,
     },
-    /// A Sellmeier resonance inside the visible range.
-    #[error("Sellmeier pole at {pole_nm:.1} nm lies inside the visible range 380–780 nm")]
-    PoleInVisible {
+    /// A Sellmeier resonance inside the range rays are traced at.
+    #[error(
+        "Sellmeier pole at {pole_nm:.1} nm lies inside {:.0}–{:.0} nm, where rays are traced \
+         (strata 380–780 nm, spectral lines and the spectral grid 360–830 nm)",
+        range_nm.0,
+        range_nm.1
+    )]
+    PoleInRange {
         /// Wavelength of the pole.
         pole_nm: f64,
+        /// The range checked.
+        range_nm: (f64, f64),
+    },
+    /// An index no material has (n > 10), as near a resonance.
+    #[error("refractive index {n:.4} at {lambda_nm} nm is above 10")]
+    IndexTooHigh {
+        /// Where.
+        lambda_nm: f64,
+        /// The value.
+        n: f64,
     },
     /// A Cauchy law with a negative constant term.
     #[error("Cauchy constant term A = {0} is negative")]
@@ -142,7 +159,8 @@ impl IndexModel {
     }
 
     /// Checks the model over `range_nm` (its valid range): finite coefficients, no
-    /// Sellmeier pole in the visible, a non-negative Cauchy constant, n ≥ 1 everywhere.
+    /// Sellmeier pole in `range_nm`, a non-negative Cauchy constant, 1 ≤ n ≤ 10 over
+    /// `range_nm` (clipped to [`CHECK_NM`]) at every nanometre and at both ends.
     pub fn validate(&self, range_nm: (f64, f64)) -> Result<(), DispersionError> {
         let finite = |v: f64| {
             if v.is_finite() {
@@ -170,8 +188,8 @@ impl IndexModel {
                     finite(c)?;
                     if b != 0.0 && c > 0.0 {
                         let pole_nm = c.sqrt() * 1e3;
-                        if pole_nm >= VISIBLE_NM.0 && pole_nm <= VISIBLE_NM.1 {
-                            return Err(DispersionError::PoleInVisible { pole_nm });
+                        if pole_nm >= range_nm.0 && pole_nm <= range_nm.1 {
+                            return Err(DispersionError::PoleInRange { pole_nm, range_nm });
                         }
                     }
                 }
@@ -186,13 +204,16 @@ impl IndexModel {
         }
         let lo = range_nm.0.max(CHECK_NM.0);
         let hi = range_nm.1.min(CHECK_NM.1);
-        let mut l = lo;
-        while l <= hi + 1e-9 {
+        let steps = (hi - lo).max(0.0).ceil() as usize;
+        for k in 0..=steps {
+            let l = (lo + k as f64).min(hi);
             let n = self.n(l);
             if n.is_nan() || n < 1.0 {
                 return Err(DispersionError::IndexBelowOne { lambda_nm: l, n });
             }
-            l += 1.0;
+            if n > 10.0 {
+                return Err(DispersionError::IndexTooHigh { lambda_nm: l, n });
+            }
         }
         Ok(())
     }

@@ -7,6 +7,10 @@
 //! selection is first cut into runs of C consecutive frames (the last one shorter) and the
 //! shard takes every N-th run instead. Either way every selected frame belongs to exactly
 //! one shard.
+//!
+//! Every range is checked against the sequence before it is expanded, so a list like
+//! `0-4294967295` is refused at once instead of being materialised; the selection is never
+//! larger than the sequence (itself bounded by [`crate::limits::MAX_FRAMES`]).
 
 use thiserror::Error;
 
@@ -37,10 +41,20 @@ pub enum FrameError {
     /// A zero chunk or step.
     #[error("{0} must be at least 1")]
     Zero(&'static str),
+    /// `-e` before `-s`.
+    #[error("--end {end} is before --start {start}")]
+    Order {
+        /// The first frame.
+        start: u32,
+        /// The last frame.
+        end: u32,
+    },
 }
 
-/// Parses a frame list like `0-47x2,50,60-70` into sorted, distinct frames.
-pub fn parse_frame_list(list: &str) -> Result<Vec<u32>, FrameError> {
+/// Parses a frame list like `0-47x2,50,60-70` of a sequence of `count` frames into sorted,
+/// distinct frames; a frame at or past `count` is an error, found before any range is
+/// expanded.
+pub fn parse_frame_list(list: &str, count: u32) -> Result<Vec<u32>, FrameError> {
     let err = |item: &str, why| FrameError::Syntax {
         list: list.to_string(),
         item: item.to_string(),
@@ -84,6 +98,10 @@ pub fn parse_frame_list(list: &str) -> Result<Vec<u32>, FrameError> {
         if b < a {
             return Err(err(item, "range end before its start"));
         }
+        // The first frame of the item at or past the end of the sequence, if any.
+        if let Some(f) = first_at_or_past(a, b, step, count) {
+            check_frame(f, count)?;
+        }
         out.extend((a..=b).step_by(step as usize));
     }
     out.sort_unstable();
@@ -91,15 +109,49 @@ pub fn parse_frame_list(list: &str) -> Result<Vec<u32>, FrameError> {
     Ok(out)
 }
 
-/// Checks every frame is inside a sequence of `count` frames.
-pub fn check_range(frames: &[u32], count: u32) -> Result<(), FrameError> {
-    match frames.iter().find(|&&f| f >= count) {
-        Some(&frame) => Err(FrameError::OutOfRange {
+/// The first of the frames a, a + step, … ≤ b that is ≥ count.
+fn first_at_or_past(a: u32, b: u32, step: u32, count: u32) -> Option<u32> {
+    let f = if a >= count {
+        a as u64
+    } else {
+        a as u64 + (count - a).div_ceil(step) as u64 * step as u64
+    };
+    (f <= b as u64).then_some(f as u32)
+}
+
+/// Checks `frame` is inside a sequence of `count` (≥ 1) frames.
+fn check_frame(frame: u32, count: u32) -> Result<(), FrameError> {
+    if frame < count {
+        Ok(())
+    } else {
+        Err(FrameError::OutOfRange {
             frame,
-            last: count - 1,
-        }),
-        None => Ok(()),
+            last: count.saturating_sub(1),
+        })
     }
+}
+
+/// Blender-style `-s START -e END -j STEP` over a sequence of `count` frames (defaults: the
+/// whole sequence, step 1), checked before it is expanded.
+pub fn frame_range(
+    start: Option<u32>,
+    end: Option<u32>,
+    step: Option<u32>,
+    count: u32,
+) -> Result<Vec<u32>, FrameError> {
+    let start = start.unwrap_or(0);
+    let end = end.unwrap_or(count.saturating_sub(1));
+    let step = step.unwrap_or(1);
+    if step == 0 {
+        return Err(FrameError::Zero("--step"));
+    }
+    if end < start {
+        return Err(FrameError::Order { start, end });
+    }
+    if let Some(f) = first_at_or_past(start, end, step, count) {
+        check_frame(f, count)?;
+    }
+    Ok((start..=end).step_by(step as usize).collect())
 }
 
 /// Parses `K/N`.

@@ -24,6 +24,7 @@ pub mod frame_scene;
 pub mod frames;
 pub mod illuminant;
 pub mod input;
+pub mod limits;
 pub mod materials_cmd;
 pub mod obj;
 pub mod optics;

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
-use gemfire::frames::{check_range, parse_frame_list, parse_shard, shard};
+use gemfire::frames::{frame_range, parse_frame_list, parse_shard, shard};
 use gemfire::materials_cmd::{materials_table, Format};
 use gemfire::render::{run, RunOptions};
 use gemfire::resolve::resolve;
@@ -138,9 +138,9 @@ struct RenderArgs {
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, value_parser = parse_resolution)]
     resolution: Option<(u32, u32)>,
-    /// Render threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    /// Render threads, 1–1024 (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    threads: Option<u16>,
     /// Output directory.
     #[arg(long)]
     out: Option<String>,
@@ -180,21 +180,10 @@ fn fail(code: u8, e: impl std::fmt::Display) -> ExitCode {
 /// its shard.
 fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
     let selection = match &args.frames {
-        Some(list) => parse_frame_list(list).map_err(|e| e.to_string())?,
-        None => {
-            let start = args.start.unwrap_or(0);
-            let end = args.end.unwrap_or(count.saturating_sub(1));
-            let step = args.step.unwrap_or(1);
-            if step == 0 {
-                return Err("--step must be at least 1".into());
-            }
-            if end < start {
-                return Err(format!("--end {end} is before --start {start}"));
-            }
-            (start..=end).step_by(step as usize).collect()
-        }
-    };
-    check_range(&selection, count).map_err(|e| e.to_string())?;
+        Some(list) => parse_frame_list(list, count),
+        None => frame_range(args.start, args.end, args.step, count),
+    }
+    .map_err(|e| e.to_string())?;
     if args.chunk == Some(0) {
         return Err("--chunk must be at least 1".into());
     }
@@ -243,19 +232,18 @@ fn render(args: RenderArgs) -> ExitCode {
     if let Some(v) = &args.out {
         spec.output.dir = v.clone();
     }
-    if args.threads == Some(0) {
-        return fail(2, "--threads must be at least 1");
-    }
-    let frames = match select(&args, spec.frames) {
-        Ok(f) => f,
-        Err(e) => return fail(2, e),
-    };
+    // The whole sequence (after the overrides) is checked before the frame selection, so
+    // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
         Ok(s) => s,
         Err(e) => return fail(2, e),
     };
+    let frames = match select(&args, scene.spec.frames) {
+        Ok(f) => f,
+        Err(e) => return fail(2, e),
+    };
     let opts = RunOptions {
-        threads: args.threads,
+        threads: args.threads.map(usize::from),
         overwrite: args.overwrite,
         dry_run: args.dry_run,
         preview: args.preview.then_some(args.exposure),

@@ -17,7 +17,7 @@ pub enum ObjError {
         /// The file.
         path: String,
         /// Why.
-        source: std::io::Error,
+        source: crate::input::InputError,
     },
     /// A malformed record.
     #[error("{path}:{line}: {what}")]
@@ -37,10 +37,12 @@ pub enum ObjError {
 /// Reads an OBJ file into a mesh; each face becomes one facet.
 pub fn load_obj(path: &Path) -> Result<Mesh, ObjError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ObjError::Io {
-        path: name.clone(),
-        source,
-    })?;
+    let text = crate::input::read_text(path, crate::input::MAX_MESH_BYTES, "mesh file").map_err(
+        |source| ObjError::Io {
+            path: name.clone(),
+            source,
+        },
+    )?;
     parse_obj(&text, &name)
 }
 

@@ -17,6 +17,7 @@ use crate::components::{
 };
 use crate::frame_scene::STRATA_NM;
 use crate::illuminant;
+use crate::limits::*;
 use crate::obj::load_obj;
 use crate::sequence::{
     AnimationSpec, CameraSpec, EmissionSpec, MaterialSpec, SequenceError, SequenceSpec,
@@ -56,27 +57,148 @@ impl Check<'_> {
         }
     }
 
-    fn positive(&self, field: &str, v: f32) -> Result<f32, SequenceError> {
-        if self.finite(field, v)? > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(field, format!("{v} must be greater than zero")))
-        }
-    }
-
-    fn vec(&self, field: &str, v: Vec3) -> Result<Vec3, SequenceError> {
-        if v.is_finite() {
+    /// A finite number with |v| ≤ `max`.
+    fn bounded(&self, field: &str, v: f32, max: f32) -> Result<f32, SequenceError> {
+        if self.finite(field, v)?.abs() <= max {
             Ok(v)
         } else {
             Err(self.err(
                 field,
-                format!("{v} has a component that is not a finite number"),
+                format!("{v} is out of range: at most {max:e} in magnitude"),
             ))
+        }
+    }
+
+    /// A size: a finite number in [`MIN_LENGTH`], [`MAX_COORDINATE`].
+    fn positive(&self, field: &str, v: f32) -> Result<f32, SequenceError> {
+        if self.finite(field, v)? <= 0.0 {
+            return Err(self.err(field, format!("{v} must be greater than zero")));
+        }
+        if !(MIN_LENGTH..=MAX_COORDINATE).contains(&v) {
+            return Err(self.err(
+                field,
+                format!("{v} is out of range: {MIN_LENGTH:e} to {MAX_COORDINATE:e}"),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// A whole number in 1 ..= `max`.
+    fn count(&self, field: &str, v: u32, max: u32) -> Result<u32, SequenceError> {
+        if (1..=max).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("{v} is out of range: 1 to {max}")))
+        }
+    }
+
+    /// At most `max` entries in a list.
+    fn length(&self, field: &str, len: usize, max: usize) -> Result<(), SequenceError> {
+        if len <= max {
+            Ok(())
+        } else {
+            Err(self.err(field, format!("has {len} entries; at most {max}")))
+        }
+    }
+
+    /// A position or direction: finite, every component within [`MAX_COORDINATE`].
+    fn vec(&self, field: &str, v: Vec3) -> Result<Vec3, SequenceError> {
+        if !v.is_finite() {
+            return Err(self.err(
+                field,
+                format!("{v} has a component that is not a finite number"),
+            ));
+        }
+        if v.abs().max_element() > MAX_COORDINATE {
+            return Err(self.err(
+                field,
+                format!("{v} is out of range: components at most {MAX_COORDINATE:e}"),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Angles in degrees, each within [`MAX_ANGLE_DEG`].
+    fn angles(&self, field: &str, v: Vec3) -> Result<Vec3, SequenceError> {
+        for a in v.to_array() {
+            self.bounded(field, a, MAX_ANGLE_DEG)?;
+        }
+        Ok(v)
+    }
+
+    /// A name used in messages and logs: bounded, printable.
+    fn label(&self, field: &str, s: &str) -> Result<(), SequenceError> {
+        if s.len() > MAX_NAME_BYTES {
+            return Err(self.err(
+                field,
+                format!(
+                    "{} is {} bytes long; at most {MAX_NAME_BYTES}",
+                    quote(s),
+                    s.len()
+                ),
+            ));
+        }
+        if let Some(ch) = s.chars().find(|c| c.is_control()) {
+            return Err(self.err(
+                field,
+                format!("{} contains the control character {ch:?}", quote(s)),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A name that becomes (part of) a file name inside the output directory: a label that
+    /// is also a plain file name, so no path gemfire writes can leave the output directory.
+    fn file_name(&self, field: &str, s: &str) -> Result<(), SequenceError> {
+        self.label(field, s)?;
+        let why = if s.trim().is_empty() {
+            Some("must not be empty")
+        } else if s.contains(['/', '\\']) {
+            Some("must be a plain file name without '/' or '\\' (directories go in output.dir or --out)")
+        } else if s.contains("..") {
+            Some("must not contain '..'")
+        } else if s.starts_with('.') {
+            Some("must not start with '.' (hidden names are gemfire's temporary files)")
+        } else if s.trim() != s {
+            Some("must not start or end with white space")
+        } else {
+            None
+        };
+        match why {
+            Some(why) => Err(self.err(field, format!("{} {why}", quote(s)))),
+            None => Ok(()),
         }
     }
 
     fn spectrum(&self, field: &str, s: &SpectrumSpec) -> Result<Spectrum, SequenceError> {
         let e = |e: crate::spectrum::SpectrumError| self.err(field, e.to_string());
+        let table = |t: &[(f32, f32)]| -> Result<(), SequenceError> {
+            self.length(field, t.len(), MAX_TABLE)?;
+            match t.iter().find(|p| !p.1.is_finite() || p.1.abs() > MAX_SPECTRUM_VALUE) {
+                Some(p) => Err(self.err(
+                    field,
+                    format!(
+                        "value {} at {} nm is out of range: at most {MAX_SPECTRUM_VALUE:e}",
+                        p.1, p.0
+                    ),
+                )),
+                None => Ok(()),
+            }
+        };
+        match s {
+            SpectrumSpec::Table(t) | SpectrumSpec::Lines(t) => table(t)?,
+            SpectrumSpec::Composite { table: t, lines } => {
+                table(t)?;
+                table(lines)?;
+            }
+            SpectrumSpec::Constant(v) => {
+                self.bounded(field, *v, MAX_SPECTRUM_VALUE)?;
+            }
+            SpectrumSpec::Blackbody(k) => {
+                self.bounded(field, *k, 1e6)?;
+            }
+            _ => {}
+        }
         Ok(match s {
             SpectrumSpec::D65 => illuminant::d65(),
             SpectrumSpec::A => illuminant::illuminant_a(),
@@ -129,25 +251,52 @@ impl Check<'_> {
         Ok(sp.scale(1.0 / y))
     }
 
+    /// A strength: finite, ≥ 0 and below [`MAX_RADIANCE`] or [`MAX_POWER`], so that no
+    /// frame can overflow.
     fn strength(&self, field: &str, s: &Strength) -> Result<(), SequenceError> {
-        match s {
-            Strength::Radiance(v) | Strength::Power(v) => {
-                if !v.is_finite() || *v < 0.0 {
-                    return Err(self.err(field, format!("{v} must be a finite number ≥ 0")));
-                }
-            }
+        let (v, max) = match s {
+            Strength::Radiance(v) => (*v, MAX_RADIANCE),
+            Strength::Power(v) => (*v, MAX_POWER),
+        };
+        if !v.is_finite() || v < 0.0 {
+            return Err(self.err(field, format!("{v} must be a finite number ≥ 0")));
+        }
+        if v > max {
+            return Err(self.err(field, format!("{v} is out of range: at most {max:e}")));
         }
         Ok(())
     }
 
     fn transform(&self, field: &str, t: &TransformSpec) -> Result<Transform, SequenceError> {
-        let r = self.vec(&format!("{field}.rotation_deg"), t.rotation_deg)?;
+        let r = self.angles(&format!("{field}.rotation_deg"), t.rotation_deg)?;
         Ok(Transform {
             translation: self.vec(&format!("{field}.translation"), t.translation)?,
             rotation: euler(r),
             scale: self.positive(&format!("{field}.scale"), t.scale)?,
         })
     }
+}
+
+/// A user's text quoted for a message, cut to 40 characters so a huge value cannot make a
+/// huge message.
+fn quote(s: &str) -> String {
+    const KEEP: usize = 40;
+    match s.char_indices().nth(KEEP) {
+        Some((i, _)) => format!("{:?}… ({} bytes)", &s[..i], s.len()),
+        None => format!("{s:?}"),
+    }
+}
+
+/// Why a camera pose cannot make an image, if it cannot.
+fn degenerate_camera(position: Vec3, target: Vec3, up: Vec3) -> Option<&'static str> {
+    let view = target - position;
+    if view.length() <= 1e-6 * (1.0 + position.abs().max_element()) {
+        return Some("the camera's target coincides with its position");
+    }
+    if up.length() < 1e-6 || view.normalize().cross(up.normalize()).length() < 1e-4 {
+        return Some("the view direction is parallel to camera.up (or up is zero)");
+    }
+    None
 }
 
 /// Intrinsic XYZ Euler angles in degrees to a rotation.
@@ -164,49 +313,8 @@ pub fn euler(deg: Vec3) -> Quat {
 /// OBJ paths are resolved against `base_dir`.
 pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene, SequenceError> {
     let c = Check { file };
-    if spec.name.trim().is_empty() {
-        return Err(c.err("name", "must not be empty"));
-    }
-    if spec.frames == 0 {
-        return Err(c.err("frames", "must be at least 1"));
-    }
-    c.positive("fps", spec.fps)?;
-    let (w, h) = spec.output.resolution;
-    if w == 0 || h == 0 || w > 32768 || h > 32768 {
-        return Err(c.err(
-            "output.resolution",
-            format!("{w}x{h} must be 1–32768 on each side"),
-        ));
-    }
-    if spec.output.dir.is_empty() {
-        return Err(c.err("output.dir", "must not be empty"));
-    }
-    if !spec.output.pattern.is_empty() && !spec.output.pattern.contains('#') {
-        return Err(c.err("output.pattern", "needs a run of '#' for the frame number"));
-    }
-    if spec.output.pattern.contains('/') {
-        return Err(c.err(
-            "output.pattern",
-            "is a file name; put directories in output.dir",
-        ));
-    }
+    check_settings(&c, &spec)?;
     let t = &spec.tracer;
-    if t.spp == 0 {
-        return Err(c.err("tracer.spp", "must be at least 1"));
-    }
-    if t.wavelengths == 0 || t.wavelengths > 400 {
-        return Err(c.err("tracer.wavelengths", "must be 1–400"));
-    }
-    if t.shadow_samples == 0 {
-        return Err(c.err("tracer.shadow_samples", "must be at least 1"));
-    }
-    if t.max_depth > 1000 {
-        return Err(c.err("tracer.max_depth", "must be at most 1000"));
-    }
-    let mt = c.finite("tracer.min_throughput", t.min_throughput)?;
-    if !(0.0..1.0).contains(&mt) {
-        return Err(c.err("tracer.min_throughput", "must be in [0, 1)"));
-    }
     let background = match &t.background {
         None => Spectrum::zero(),
         Some(EmissionSpec { spectrum, strength }) => {
@@ -221,6 +329,8 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 .scale(*r)
         }
     };
+    c.length("lights", spec.lights.len(), MAX_LIGHTS)?;
+    c.length("gems", spec.gems.len(), MAX_GEMS)?;
 
     let mut world = World::new();
     let mut order = 0u32;
@@ -230,6 +340,11 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
     };
 
     let camera = check_camera(&c, &spec.camera)?;
+    c.length(
+        "camera.animation",
+        spec.camera.animation.len(),
+        MAX_ANIMATIONS,
+    )?;
     let cam = world.spawn((
         Name("camera".into()),
         next_order(),
@@ -249,10 +364,16 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 let orbit = Orbit {
                     target: c.vec(&format!("{field}.target"), *target)?,
                     radius: c.positive(&format!("{field}.radius"), *radius)?,
-                    height: c.finite(&format!("{field}.height"), *height)?,
-                    start_deg: c.finite(&format!("{field}.start_deg"), *start_deg)?,
+                    height: c.bounded(&format!("{field}.height"), *height, MAX_COORDINATE)?,
+                    start_deg: c.bounded(
+                        &format!("{field}.start_deg"),
+                        *start_deg,
+                        MAX_ANGLE_DEG,
+                    )?,
                     degrees_per_frame: match degrees_per_frame {
-                        Some(d) => c.finite(&format!("{field}.degrees_per_frame"), *d)?,
+                        Some(d) => {
+                            c.bounded(&format!("{field}.degrees_per_frame"), *d, MAX_ANGLE_DEG)?
+                        }
                         None => 360.0 / spec.frames as f32,
                     },
                 };
@@ -270,7 +391,15 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
             }
         }
     }
+    check_camera_path(&c, &world, cam, &spec.camera, spec.frames)?;
 
+    let mut triangles = 0usize;
+    // Distinct line wavelengths (as bits) of the background and the lights.
+    let mut lines: std::collections::BTreeSet<u32> = background
+        .spikes()
+        .iter()
+        .map(|s| s.lambda.to_bits())
+        .collect();
     for (i, l) in spec.lights.iter().enumerate() {
         let field = format!("lights[{i}]");
         let mesh =
@@ -279,6 +408,33 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
             c.emission_shape(&format!("{field}.emission.spectrum"), &l.emission.spectrum)?;
         c.strength(&format!("{field}.emission.strength"), &l.emission.strength)?;
         let transform = c.transform(&format!("{field}.transform"), &l.transform)?;
+        c.label(&format!("{field}.name"), &l.name)?;
+        c.length(
+            &format!("{field}.animation"),
+            l.animation.len(),
+            MAX_ANIMATIONS,
+        )?;
+        triangles += mesh.triangles.len();
+        c.length("lights and gems: triangles", triangles, MAX_TRIANGLES)?;
+        if let Strength::Power(p) = l.emission.strength {
+            // The radiance a Power gives on the smallest the light is ever scaled to.
+            let scale = min_scale(transform.scale, &l.animation);
+            let radiance =
+                p as f64 / (std::f64::consts::PI * mesh_area(&mesh) * (scale as f64).powi(2));
+            if radiance > MAX_RADIANCE as f64 {
+                return Err(c.err(
+                    format!("{field}.emission.strength"),
+                    format!("Power({p}) over this light's area is a radiance of {radiance:e}, more than {MAX_RADIANCE:e}"),
+                ));
+            }
+        }
+        lines.extend(spectrum.spikes().iter().map(|s| s.lambda.to_bits()));
+        if lines.len() > MAX_LINES {
+            return Err(c.err(
+                format!("{field}.emission.spectrum"),
+                format!("the lights and background have more than {MAX_LINES} distinct spectral lines; each split traces one ray per line"),
+            ));
+        }
         let name = if l.name.is_empty() {
             format!("light {i}")
         } else {
@@ -304,6 +460,7 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 ));
             }
             insert(&mut world, e, Aim(t), &c, &field)?;
+            check_aim_path(&c, &field, &l.animation, t)?;
         }
         spawn_animations(&mut world, e, &c, &field, &l.animation, spec.frames)?;
     }
@@ -317,8 +474,16 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
             }
             s => gem_mesh(s).map_err(|e| c.err(format!("{field}.shape"), e.to_string()))?,
         };
+        triangles += mesh.triangles.len();
+        c.length("lights and gems: triangles", triangles, MAX_TRIANGLES)?;
         let material = check_material(&c, &format!("{field}.material"), &g.material)?;
         let transform = c.transform(&format!("{field}.transform"), &g.transform)?;
+        c.label(&format!("{field}.name"), &g.name)?;
+        c.length(
+            &format!("{field}.animation"),
+            g.animation.len(),
+            MAX_ANIMATIONS,
+        )?;
         let name = if g.name.is_empty() {
             format!("gem {i}")
         } else {
@@ -342,6 +507,102 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
         world,
         background,
     })
+}
+
+/// Checks the top level, the output names and the tracer settings: everything that does not
+/// need a mesh or a spectrum.
+fn check_settings(c: &Check, spec: &SequenceSpec) -> Result<(), SequenceError> {
+    c.file_name("name", &spec.name)?;
+    if spec.name.contains('#') {
+        return Err(c.err(
+            "name",
+            format!(
+                "{} must not contain '#': the default pattern numbers frames with it",
+                quote(&spec.name)
+            ),
+        ));
+    }
+    c.count("frames", spec.frames, MAX_FRAMES)?;
+    if c.positive("fps", spec.fps)? > MAX_FPS {
+        return Err(c.err(
+            "fps",
+            format!("{} is out of range: at most {MAX_FPS}", spec.fps),
+        ));
+    }
+    let (w, h) = spec.output.resolution;
+    if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE || w as u64 * h as u64 > MAX_PIXELS {
+        return Err(c.err(
+            "output.resolution",
+            format!("{w}x{h} is out of range: 1–{MAX_SIDE} on each side and at most {MAX_PIXELS} pixels"),
+        ));
+    }
+    if spec.output.dir.is_empty() {
+        return Err(c.err("output.dir", "must not be empty"));
+    }
+    if let Some(ch) = spec.output.dir.chars().find(|c| c.is_control()) {
+        return Err(c.err(
+            "output.dir",
+            format!(
+                "{} contains the control character {ch:?}",
+                quote(&spec.output.dir)
+            ),
+        ));
+    }
+    check_pattern(c, &spec.output.pattern)?;
+    let t = &spec.tracer;
+    c.count("tracer.spp", t.spp, MAX_SPP)?;
+    c.count("tracer.wavelengths", t.wavelengths, MAX_WAVELENGTHS)?;
+    c.count(
+        "tracer.shadow_samples",
+        t.shadow_samples,
+        MAX_SHADOW_SAMPLES,
+    )?;
+    if t.max_depth > MAX_DEPTH {
+        return Err(c.err(
+            "tracer.max_depth",
+            format!("{} is out of range: at most {MAX_DEPTH}", t.max_depth),
+        ));
+    }
+    let mt = c.finite("tracer.min_throughput", t.min_throughput)?;
+    if !(0.0..1.0).contains(&mt) {
+        return Err(c.err("tracer.min_throughput", "must be in [0, 1)"));
+    }
+    Ok(())
+}
+
+/// The output pattern: empty (the default `<name>.####.exr`), or a plain file name with one
+/// run of 1–10 `#` that ends in `.exr`, so every frame has its own file and no preview or
+/// statistics file can take a frame's name.
+fn check_pattern(c: &Check, p: &str) -> Result<(), SequenceError> {
+    const FIELD: &str = "output.pattern";
+    if p.is_empty() {
+        return Ok(());
+    }
+    c.file_name(FIELD, p)?;
+    let runs: Vec<usize> = p
+        .split(|ch| ch != '#')
+        .map(str::len)
+        .filter(|&n| n > 0)
+        .collect();
+    let why = match runs.as_slice() {
+        [] => Some("needs a run of '#' for the frame number"),
+        [n] if *n > 10 => Some("has more than 10 '#': a frame number has at most 10 digits"),
+        [_] => None,
+        _ => Some("has more than one run of '#'; the frame number needs exactly one"),
+    };
+    if let Some(why) = why {
+        return Err(c.err(FIELD, format!("{} {why}", quote(p))));
+    }
+    if !p.ends_with(".exr") {
+        return Err(c.err(
+            FIELD,
+            format!(
+                "{} must end in \".exr\": frames are OpenEXR files",
+                quote(p)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Adds an animation component, refusing a second one of the same kind: it would
@@ -390,7 +651,9 @@ fn spawn_animations(
                             "give degrees_per_frame or frames_per_revolution, not both",
                         ))
                     }
-                    (Some(d), None) => c.finite(&format!("{field}.degrees_per_frame"), *d)?,
+                    (Some(d), None) => {
+                        c.bounded(&format!("{field}.degrees_per_frame"), *d, MAX_ANGLE_DEG)?
+                    }
                     (None, Some(n)) => {
                         360.0 / c.positive(&format!("{field}.frames_per_revolution"), *n)?
                     }
@@ -398,7 +661,11 @@ fn spawn_animations(
                 };
                 let t = Turntable {
                     axis: axis.normalize(),
-                    start_deg: c.finite(&format!("{field}.start_deg"), *start_deg)?,
+                    start_deg: c.bounded(
+                        &format!("{field}.start_deg"),
+                        *start_deg,
+                        MAX_ANGLE_DEG,
+                    )?,
                     degrees_per_frame: speed,
                 };
                 insert(world, e, t, c, &field)?;
@@ -428,9 +695,10 @@ fn check_keys(
     if keys.is_empty() {
         return Err(c.err(format!("{field}.keys"), "needs at least one key"));
     }
+    c.length(&format!("{field}.keys"), keys.len(), MAX_KEYS)?;
     for (i, k) in keys.iter().enumerate() {
         let f = format!("{field}.keys[{i}]");
-        c.finite(&format!("{f}.frame"), k.frame)?;
+        c.bounded(&format!("{f}.frame"), k.frame, 10.0 * MAX_FRAMES as f32)?;
         if i > 0 && k.frame <= keys[i - 1].frame {
             return Err(c.err(
                 format!("{f}.frame"),
@@ -450,7 +718,7 @@ fn check_keys(
                     "the camera is keyed by translation and target",
                 ));
             }
-            c.vec(&format!("{f}.rotation_deg"), v)?;
+            c.angles(&format!("{f}.rotation_deg"), v)?;
         }
         if let Some(s) = k.scale {
             if camera {
@@ -475,16 +743,10 @@ fn check_camera(c: &Check, s: &CameraSpec) -> Result<Camera, SequenceError> {
     let position = c.vec("camera.position", s.position)?;
     let target = c.vec("camera.target", s.target)?;
     let up = c.vec("camera.up", s.up)?;
-    if position.distance(target) < 1e-6 {
+    if position.distance(target) <= 1e-6 * (1.0 + position.abs().max_element()) {
         return Err(c.err("camera.target", "coincides with camera.position"));
     }
-    if up.length() < 1e-6
-        || (target - position)
-            .normalize()
-            .cross(up.normalize())
-            .length()
-            < 1e-4
-    {
+    if degenerate_camera(position, target, up).is_some() {
         return Err(c.err(
             "camera.up",
             "must be non-zero and not parallel to the view direction",
@@ -494,7 +756,7 @@ fn check_camera(c: &Check, s: &CameraSpec) -> Result<Camera, SequenceError> {
     if fov >= 179.0 {
         return Err(c.err("camera.fov_deg", "must be below 179°"));
     }
-    let aperture = c.finite("camera.aperture", s.aperture)?;
+    let aperture = c.bounded("camera.aperture", s.aperture, MAX_COORDINATE)?;
     if aperture < 0.0 {
         return Err(c.err("camera.aperture", "must not be negative"));
     }
@@ -512,13 +774,133 @@ fn check_camera(c: &Check, s: &CameraSpec) -> Result<Camera, SequenceError> {
     })
 }
 
+/// Area of a mesh in its own units.
+fn mesh_area(m: &crate::shapes::Mesh) -> f64 {
+    (0..m.triangles.len())
+        .map(|i| {
+            let [a, b, c] = m.corners(i);
+            0.5 * (b - a).cross(c - a).length() as f64
+        })
+        .sum()
+}
+
+/// The smallest scale an entity takes: its rest scale or any keyed scale.
+fn min_scale(rest: f32, anims: &[AnimationSpec]) -> f32 {
+    anims
+        .iter()
+        .filter_map(|a| match a {
+            AnimationSpec::Keyframes { keys, .. } => Some(keys),
+            _ => None,
+        })
+        .flatten()
+        .filter_map(|k| k.scale)
+        .fold(rest, f32::min)
+}
+
+/// An aimed light must never stand on its target (its direction would be undefined). Keyed
+/// translations move along straight segments between keys (smooth-step only changes the
+/// speed), so the light's whole path is checked, not only whole frames.
+fn check_aim_path(
+    c: &Check,
+    field: &str,
+    anims: &[AnimationSpec],
+    target: Vec3,
+) -> Result<(), SequenceError> {
+    for (i, a) in anims.iter().enumerate() {
+        let AnimationSpec::Keyframes { keys, .. } = a else {
+            continue;
+        };
+        let keyed: Vec<(usize, Vec3)> = keys
+            .iter()
+            .enumerate()
+            .filter_map(|(j, k)| Some((j, k.translation?)))
+            .collect();
+        let segments = keyed
+            .windows(2)
+            .map(|w| (w[1].0, w[0].1, w[1].1))
+            .chain(keyed.first().map(|&(j, p)| (j, p, p)));
+        for (j, a, b) in segments {
+            let ab = b - a;
+            let t = if ab.length_squared() > 0.0 {
+                ((target - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            if (a + t * ab).distance(target) <= 1e-6 * (1.0 + target.abs().max_element()) {
+                return Err(c.err(
+                    format!("{field}.animation[{i}].keys[{j}].translation"),
+                    "the keyed path of this aimed light passes through its target",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Poses the camera at every frame of the sequence, as the animation systems will, and
+/// refuses a pose that cannot make an image (an orbit that looks straight down along `up`, a
+/// camera keyed onto its target): such a frame would come out black. The camera is posed
+/// alone, in a world of its own, so the check costs microseconds per frame.
+fn check_camera_path(
+    c: &Check,
+    world: &World,
+    cam: hecs::Entity,
+    spec: &CameraSpec,
+    frames: u32,
+) -> Result<(), SequenceError> {
+    if spec.animation.is_empty() {
+        return Ok(());
+    }
+    let mut alone = World::new();
+    let rest = *world
+        .get::<&CameraRest>(cam)
+        .expect("the camera was spawned");
+    let e = alone.spawn((rest.0, rest));
+    if let Ok(o) = world.get::<&Orbit>(cam) {
+        alone.insert_one(e, *o).expect("spawned");
+    }
+    if let Ok(k) = world.get::<&Keyframes>(cam) {
+        alone.insert_one(e, (*k).clone()).expect("spawned");
+    }
+    // The animation the pose comes from: the orbit when there is one (it runs last).
+    let field = spec
+        .animation
+        .iter()
+        .position(|a| matches!(a, AnimationSpec::Orbit { .. }))
+        .or_else(|| {
+            spec.animation
+                .iter()
+                .position(|a| matches!(a, AnimationSpec::Keyframes { .. }))
+        })
+        .map_or("camera.animation".to_string(), |i| {
+            format!("camera.animation[{i}]")
+        });
+    for f in 0..frames {
+        crate::animation::run_systems(&mut alone, f as f32);
+        let cam = *alone.get::<&Camera>(e).expect("spawned");
+        if let Some(why) = degenerate_camera(cam.position, cam.target, cam.up) {
+            return Err(c.err(&field, format!("at frame {f}: {why}")));
+        }
+    }
+    Ok(())
+}
+
 fn check_material(c: &Check, field: &str, m: &MaterialSpec) -> Result<Material, SequenceError> {
     Ok(match m {
         MaterialSpec::Dielectric { index, absorption } => {
             let f = format!("{field}.index");
+            match index {
+                crate::sequence::IndexSpec::Cauchy(t) => c.length(&f, t.len(), MAX_TERMS)?,
+                crate::sequence::IndexSpec::Sellmeier { terms, .. } => {
+                    c.length(&f, terms.len(), MAX_TERMS)?
+                }
+                _ => {}
+            }
             let (name, model, valid_nm) = index.resolve().map_err(|e| c.err(&f, e.to_string()))?;
+            // Checked wherever a ray can be traced, not only where the data are valid: a
+            // pole at 375 nm would turn every line ray at 370 nm into NaN.
             model
-                .validate(valid_nm)
+                .validate(crate::dispersion::CHECK_NM)
                 .map_err(|e| c.err(&f, e.to_string()))?;
             if model.disperses() {
                 // Split rays sample the strata range; say once if the data do not cover it.

@@ -438,13 +438,13 @@ fn mirror_default() -> SpectrumSpec {
 /// Why a sequence file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum SequenceError {
-    /// The file could not be read.
+    /// The file could not be read (missing, not a regular file, too large, not UTF-8).
     #[error("{file}: {source}")]
     Io {
         /// The file.
         file: String,
         /// Why.
-        source: std::io::Error,
+        source: crate::input::InputError,
     },
     /// Syntax, a typo, a wrong type or a missing field.
     #[error("{file}:{line}:{col}: {msg}")]
@@ -481,8 +481,9 @@ fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(extensions())
 }
 
-/// Parses sequence text; `file` names it in errors.
+/// Parses sequence text; `file` names it in errors. A leading byte-order mark is ignored.
 pub fn parse(text: &str, file: &str) -> Result<SequenceSpec, SequenceError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     ron_options()
         .from_str(text)
         .map_err(|e: ron::error::SpannedError| SequenceError::Syntax {
@@ -493,13 +494,15 @@ pub fn parse(text: &str, file: &str) -> Result<SequenceSpec, SequenceError> {
         })
 }
 
-/// Reads and parses a sequence file.
+/// Reads and parses a sequence file: a regular UTF-8 file of at most
+/// [`MAX_SEQUENCE_BYTES`](crate::input::MAX_SEQUENCE_BYTES).
 pub fn load(path: &Path) -> Result<SequenceSpec, SequenceError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| SequenceError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let text = crate::input::read_text(path, crate::input::MAX_SEQUENCE_BYTES, "sequence file")
+        .map_err(|source| SequenceError::Io {
+            file: file.clone(),
+            source,
+        })?;
     parse(&text, &file)
 }
 

@@ -369,8 +369,16 @@ fn check(field: &'static str, value: f32, ok: bool, why: &'static str) -> Result
     }
 }
 
+/// A length: positive and within the bounds of [`crate::limits`].
 fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
+    use crate::limits::{MAX_COORDINATE, MIN_LENGTH};
     check(field, v, v > 0.0, "must be positive")?;
+    check(
+        field,
+        v,
+        (MIN_LENGTH..=MAX_COORDINATE).contains(&v),
+        "must be between 1e-6 and 1e6",
+    )?;
     Ok(v as f64)
 }
 

@@ -119,7 +119,7 @@ fn invalid_index_models_are_typed_errors() {
             d: 0.0
         }
         .validate(vis),
-        Err(DispersionError::PoleInVisible { .. })
+        Err(DispersionError::PoleInRange { .. })
     ));
     // n² < 1 in the visible.
     assert!(matches!(
@@ -141,6 +141,8 @@ fn invalid_index_models_are_typed_errors() {
     ));
     for p in presets() {
         p.model.validate(p.valid_nm).unwrap();
+        // Every preset is usable wherever rays are traced, its data range or not.
+        p.model.validate(gemfire::dispersion::CHECK_NM).unwrap();
     }
     let msg = IndexModel::Constant(0.9)
         .validate(vis)

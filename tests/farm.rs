@@ -74,24 +74,27 @@ fn stats_frames(out: &str) -> Vec<u64> {
 
 #[test]
 fn frame_lists_parse_ranges_steps_and_mixtures() {
-    assert_eq!(parse_frame_list("0-5").unwrap(), vec![0, 1, 2, 3, 4, 5]);
-    assert_eq!(parse_frame_list("0-9x3").unwrap(), vec![0, 3, 6, 9]);
     assert_eq!(
-        parse_frame_list("1,5,10-12").unwrap(),
+        parse_frame_list("0-5", 1000).unwrap(),
+        vec![0, 1, 2, 3, 4, 5]
+    );
+    assert_eq!(parse_frame_list("0-9x3", 1000).unwrap(), vec![0, 3, 6, 9]);
+    assert_eq!(
+        parse_frame_list("1,5,10-12", 1000).unwrap(),
         vec![1, 5, 10, 11, 12]
     );
     assert_eq!(
-        parse_frame_list("3,1-3,3").unwrap(),
+        parse_frame_list("3,1-3,3", 1000).unwrap(),
         vec![1, 2, 3],
         "listed twice renders once"
     );
-    assert_eq!(parse_frame_list("7").unwrap(), vec![7]);
-    assert_eq!(parse_frame_list("4-4").unwrap(), vec![4]);
-    assert_eq!(parse_frame_list("0-47x2").unwrap().len(), 24);
+    assert_eq!(parse_frame_list("7", 1000).unwrap(), vec![7]);
+    assert_eq!(parse_frame_list("4-4", 1000).unwrap(), vec![4]);
+    assert_eq!(parse_frame_list("0-47x2", 1000).unwrap().len(), 24);
     for bad in [
         "5-3", "x2", "1,,2", "-1", "", "a", "1-", "2x", "0-4x0", "1.5",
     ] {
-        assert!(parse_frame_list(bad).is_err(), "{bad:?} is refused");
+        assert!(parse_frame_list(bad, 1000).is_err(), "{bad:?} is refused");
     }
 }
 
@@ -118,7 +121,7 @@ fn shards_and_chunks_cover_every_frame_exactly_once() {
     // A few selections, including gaps and steps, against N = 1..7 with and without chunks.
     let selections: Vec<Vec<u32>> = vec![
         (0..48).collect(),
-        parse_frame_list("0-47x5,3,100-103").unwrap(),
+        parse_frame_list("0-47x5,3,100-103", 1000).unwrap(),
         vec![9],
         (0..7).collect(),
         (0..1000).filter(|f| f % 7 != 3).collect(),
