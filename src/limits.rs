@@ -39,8 +39,10 @@ pub const MAX_ANIMATIONS: usize = 16;
 pub const MAX_TERMS: usize = 32;
 /// Triangles over all objects and lights of a frame.
 pub const MAX_TRIANGLES: usize = 8 << 20;
-/// Bytes in a name (the sequence's, a light's, a gem's) or an output pattern.
-pub const MAX_NAME_BYTES: usize = 200;
+/// Bytes in a name (the sequence's, a light's, a gem's) or an output pattern: short enough
+/// that a frame's temporary name (`.<frame name>.<host>.<pid>.tmp`, with a host name of up
+/// to 64 bytes) stays within the 255 bytes a file name may have.
+pub const MAX_NAME_BYTES: usize = 128;
 /// Luminance-normalised radiance of a light or the background. Far above any real scene
 /// (the sun's disk is about 10⁹ cd/m², and scenes here are in relative units), and low
 /// enough that no sum over samples can overflow a 32-bit float.

@@ -53,7 +53,7 @@ impl Check<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(self.err(field, format!("{v} is not a finite number")))
+            Err(self.err(field, format!("{} is not a finite number", show(v))))
         }
     }
 
@@ -64,7 +64,7 @@ impl Check<'_> {
         } else {
             Err(self.err(
                 field,
-                format!("{v} is out of range: at most {max:e} in magnitude"),
+                format!("{} is out of range: at most {max:e} in magnitude", show(v)),
             ))
         }
     }
@@ -72,12 +72,15 @@ impl Check<'_> {
     /// A size: a finite number in [`MIN_LENGTH`], [`MAX_COORDINATE`].
     fn positive(&self, field: &str, v: f32) -> Result<f32, SequenceError> {
         if self.finite(field, v)? <= 0.0 {
-            return Err(self.err(field, format!("{v} must be greater than zero")));
+            return Err(self.err(field, format!("{} must be greater than zero", show(v))));
         }
         if !(MIN_LENGTH..=MAX_COORDINATE).contains(&v) {
             return Err(self.err(
                 field,
-                format!("{v} is out of range: {MIN_LENGTH:e} to {MAX_COORDINATE:e}"),
+                format!(
+                    "{} is out of range: {MIN_LENGTH:e} to {MAX_COORDINATE:e}",
+                    show(v)
+                ),
             ));
         }
         Ok(v)
@@ -112,7 +115,12 @@ impl Check<'_> {
         if v.abs().max_element() > MAX_COORDINATE {
             return Err(self.err(
                 field,
-                format!("{v} is out of range: components at most {MAX_COORDINATE:e}"),
+                format!(
+                    "({}, {}, {}) is out of range: components at most {MAX_COORDINATE:e}",
+                    show(v.x),
+                    show(v.y),
+                    show(v.z)
+                ),
             ));
         }
         Ok(v)
@@ -174,7 +182,10 @@ impl Check<'_> {
         let e = |e: crate::spectrum::SpectrumError| self.err(field, e.to_string());
         let table = |t: &[(f32, f32)]| -> Result<(), SequenceError> {
             self.length(field, t.len(), MAX_TABLE)?;
-            match t.iter().find(|p| !p.1.is_finite() || p.1.abs() > MAX_SPECTRUM_VALUE) {
+            match t
+                .iter()
+                .find(|p| !p.1.is_finite() || p.1.abs() > MAX_SPECTRUM_VALUE)
+            {
                 Some(p) => Err(self.err(
                     field,
                     format!(
@@ -209,7 +220,9 @@ impl Check<'_> {
             SpectrumSpec::Blackbody(k) => illuminant::blackbody(*k).map_err(e)?,
             SpectrumSpec::Constant(v) => {
                 if !v.is_finite() || *v < 0.0 {
-                    return Err(self.err(field, format!("{v} must be a finite number ≥ 0")));
+                    return Err(
+                        self.err(field, format!("{} must be a finite number ≥ 0", show(*v)))
+                    );
                 }
                 Spectrum::constant(*v)
             }
@@ -259,10 +272,13 @@ impl Check<'_> {
             Strength::Power(v) => (*v, MAX_POWER),
         };
         if !v.is_finite() || v < 0.0 {
-            return Err(self.err(field, format!("{v} must be a finite number ≥ 0")));
+            return Err(self.err(field, format!("{} must be a finite number ≥ 0", show(v))));
         }
         if v > max {
-            return Err(self.err(field, format!("{v} is out of range: at most {max:e}")));
+            return Err(self.err(
+                field,
+                format!("{} is out of range: at most {max:e}", show(v)),
+            ));
         }
         Ok(())
     }
@@ -284,6 +300,17 @@ fn quote(s: &str) -> String {
     match s.char_indices().nth(KEEP) {
         Some((i, _)) => format!("{:?}… ({} bytes)", &s[..i], s.len()),
         None => format!("{s:?}"),
+    }
+}
+
+/// A number for a message: plain when it reads well, in exponent form when it is very
+/// large or very small (`1e30`, not thirty-one digits).
+pub fn show(v: f32) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -424,7 +451,7 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
             if radiance > MAX_RADIANCE as f64 {
                 return Err(c.err(
                     format!("{field}.emission.strength"),
-                    format!("Power({p}) over this light's area is a radiance of {radiance:e}, more than {MAX_RADIANCE:e}"),
+                    format!("Power({}) over this light's area is a radiance of {radiance:.3e}, more than {MAX_RADIANCE:e}", show(p)),
                 ));
             }
         }
@@ -526,7 +553,7 @@ fn check_settings(c: &Check, spec: &SequenceSpec) -> Result<(), SequenceError> {
     if c.positive("fps", spec.fps)? > MAX_FPS {
         return Err(c.err(
             "fps",
-            format!("{} is out of range: at most {MAX_FPS}", spec.fps),
+            format!("{} is out of range: at most {MAX_FPS}", show(spec.fps)),
         ));
     }
     let (w, h) = spec.output.resolution;

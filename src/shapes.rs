@@ -68,7 +68,7 @@ impl Mesh {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ShapeError {
     /// A parameter out of its range.
-    #[error("{field} = {value} is out of range: {why}")]
+    #[error("{field} = {} is out of range: {why}", crate::resolve::show(*value))]
     Parameter {
         /// Which parameter.
         field: &'static str,

@@ -6,6 +6,7 @@ mod animation;
 mod colour;
 mod dispersion;
 mod farm;
+mod hostile;
 mod optics;
 mod output;
 mod render;
