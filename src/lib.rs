@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod animation;
+pub mod asc;
 pub mod colour;
 pub mod components;
 pub mod data;

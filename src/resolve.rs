@@ -499,6 +499,14 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 let p = base_dir.join(path);
                 load_obj(&p).map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?
             }
+            Shape::Asc { path } => {
+                let stone = crate::asc::load(&base_dir.join(path))
+                    .map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?;
+                for w in &stone.warnings {
+                    eprintln!("warning: {w}");
+                }
+                stone.mesh
+            }
             s => gem_mesh(s).map_err(|e| c.err(format!("{field}.shape"), e.to_string()))?,
         };
         triangles += mesh.triangles.len();

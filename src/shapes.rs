@@ -134,6 +134,11 @@ pub enum Shape {
         /// Path to the `.obj` file.
         path: String,
     },
+    /// A GemCAD `.asc` design (path relative to the sequence file), girdle diameter 1.
+    Asc {
+        /// Path to the `.asc` file.
+        path: String,
+    },
 }
 
 fn one() -> f32 {
@@ -180,14 +185,17 @@ impl Default for Brilliant {
 
 /// A half-space `n · x ≤ d` and the facet id it becomes.
 #[derive(Clone, Copy, Debug)]
-struct Plane {
-    n: DVec3,
-    d: f64,
-    facet: u32,
+pub(crate) struct Plane {
+    /// Unit outward normal.
+    pub n: DVec3,
+    /// Distance from the origin along `n`.
+    pub d: f64,
+    /// The facet id its face gets.
+    pub facet: u32,
 }
 
 impl Plane {
-    fn through(n: DVec3, p: DVec3, facet: u32) -> Plane {
+    pub(crate) fn through(n: DVec3, p: DVec3, facet: u32) -> Plane {
         let n = n.normalize();
         Plane {
             n,
@@ -200,7 +208,7 @@ impl Plane {
 const EPS: f64 = 1e-9;
 
 /// Intersects half-spaces into a closed convex mesh.
-fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
+pub(crate) fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
     const L: f64 = 1e4;
     const BOX: u32 = u32::MAX;
     let c = |x: f64, y: f64, z: f64| DVec3::new(x * L, y * L, z * L);
@@ -398,7 +406,8 @@ fn box_planes(hx: f64, hy: f64, hz: f64) -> Vec<Plane> {
     out
 }
 
-/// Builds a gem shape's mesh (OBJ files are loaded by [`crate::obj`], not here).
+/// Builds a gem shape's mesh (OBJ files are loaded by [`crate::obj`] and GemCAD designs by
+/// [`crate::asc`], not here).
 pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
     let planes = match shape {
         Shape::Prism {
@@ -470,7 +479,7 @@ pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
             out
         }
         Shape::Brilliant(b) => brilliant_planes(b)?,
-        Shape::Obj { .. } => return Err(ShapeError::Unbounded),
+        Shape::Obj { .. } | Shape::Asc { .. } => return Err(ShapeError::Unbounded),
     };
     convex_from_planes(&planes)
 }

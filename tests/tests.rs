@@ -3,6 +3,7 @@
 mod util;
 
 mod animation;
+mod asc;
 mod colour;
 mod dispersion;
 mod farm;

@@ -1,0 +1,440 @@
+//! GemCAD `.asc` designs: the text format faceters exchange cutting diagrams in.
+//!
+//! A design is a list of tiers; each tier is one facet angle and one distance cut at several
+//! positions of the faceting machine's index gear:
+//!
+//! ```text
+//! GemCad 5.0
+//! g 96 0.0              index gear teeth, reference angle (degrees)
+//! y 8 y                 symmetry, mirror (informational: every index is listed anyway)
+//! I 2.417               the designer's refractive index (informational)
+//! H A heading line      free text
+//! a -41.0 1.0 3 9 15 n P1 G Cut to the culet
+//! a 0 0.62 n T          the table
+//! F A footer line       free text
+//! ```
+//!
+//! In a tier line `a ANGLE DISTANCE INDEX… [n NAME] [G INSTRUCTIONS]`, ANGLE is the facet's
+//! inclination from the girdle plane in degrees, negative below the girdle (the pavilion; `-0`
+//! is a pavilion culet facet and keeps its sign), DISTANCE the facet plane's distance from the
+//! stone's centre, and index i points along azimuth `REF + 360°·i/TEETH`, measured in the
+//! girdle plane from +x toward +z. A label `n NAME` may follow the last index or stand
+//! between indices, and a long tier may continue on lines that start with an index, `n` or
+//! `G`. Files are Windows-1252 text; CRLF line ends and a trailing Ctrl-Z are accepted.
+//!
+//! The stone is the exact intersection of the facets' half-spaces (the convex clipper of
+//! [`crate::shapes`], in double precision, with no voxels and no tolerance that could eat a
+//! small facet), closed and facing out by construction, with its facet planes kept for the
+//! tracer's convex exits. It is then scaled so its girdle diameter is 1 like the built-in
+//! cuts: twice the largest distance of a girdle facet (a ±90° tier) when the design has
+//! girdle facets, as a caliper measures a faceted girdle flat to flat; otherwise twice the
+//! largest distance of a vertex from the axis. For an elongated stone that diameter is its
+//! length. The table faces +y.
+
+use std::path::Path;
+
+use glam::DVec3;
+use thiserror::Error;
+
+use crate::shapes::{convex_from_planes, Mesh, Plane};
+
+/// The largest index gear accepted.
+pub const MAX_TEETH: u32 = 10_000;
+/// The most facets a design may have (a real one has under 200).
+pub const MAX_FACETS: usize = 10_000;
+
+/// What can go wrong reading a design.
+#[derive(Debug, Error)]
+pub enum AscError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: crate::input::InputError,
+    },
+    /// A malformed line.
+    #[error("{path}:{line}: {what}")]
+    Syntax {
+        /// The file.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// The facets do not bound a solid.
+    #[error("{path}: the facets do not close a solid")]
+    Open {
+        /// The file.
+        path: String,
+    },
+    /// No tiers at all.
+    #[error("{path}: the design has no facets (no `a` tier lines)")]
+    Empty {
+        /// The file.
+        path: String,
+    },
+}
+
+/// One tier: an angle and distance cut at several indices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tier {
+    /// Line of the `a` record, 1-based.
+    pub line: usize,
+    /// Inclination from the girdle plane, degrees (sign as written).
+    pub angle_deg: f64,
+    /// Whether the angle was written with a minus sign (so `-0` is the pavilion culet).
+    pub pavilion: bool,
+    /// Distance of the facet planes from the centre, in the design's units.
+    pub distance: f64,
+    /// Gear positions.
+    pub indices: Vec<f64>,
+    /// The tier's label, if any.
+    pub name: Option<String>,
+    /// Cutting instructions, if any.
+    pub instructions: Option<String>,
+}
+
+impl Tier {
+    /// The label for messages: its name, or its line.
+    pub fn label(&self) -> String {
+        match &self.name {
+            Some(n) => format!("tier {n:?} (line {})", self.line),
+            None => format!("the tier on line {}", self.line),
+        }
+    }
+}
+
+/// A parsed design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    /// Teeth of the index gear.
+    pub teeth: u32,
+    /// Azimuth of index 0, degrees.
+    pub reference_deg: f64,
+    /// Rotational symmetry and mirror flag, as written.
+    pub symmetry: Option<(u32, bool)>,
+    /// The designer's refractive index.
+    pub refractive_index: Option<f64>,
+    /// Heading lines.
+    pub headings: Vec<String>,
+    /// Footer lines.
+    pub footers: Vec<String>,
+    /// The tiers, in file order.
+    pub tiers: Vec<Tier>,
+}
+
+/// Decodes a Windows-1252 file: everything from the first Ctrl-Z on is dropped (the DOS
+/// end-of-file mark some exporters append).
+pub fn decode(bytes: &[u8]) -> String {
+    let end = bytes.iter().position(|&b| b == 0x1a).unwrap_or(bytes.len());
+    let (text, _) = encoding_rs::WINDOWS_1252.decode_without_bom_handling(&bytes[..end]);
+    text.into_owned()
+}
+
+/// Parses design text; `path` names it in errors.
+pub fn parse(text: &str, path: &str) -> Result<Design, AscError> {
+    let err = |line: usize, what: String| AscError::Syntax {
+        path: path.to_string(),
+        line,
+        what,
+    };
+    let mut d = Design {
+        teeth: 96,
+        reference_deg: 0.0,
+        symmetry: None,
+        refractive_index: None,
+        headings: Vec::new(),
+        footers: Vec::new(),
+        tiers: Vec::new(),
+    };
+    let mut seen_header = false;
+    // Whether the previous record was a tier, so that a continuation line may follow.
+    let mut in_tier = false;
+    let mut facets = 0usize;
+    for (ln, raw) in text.lines().enumerate() {
+        let line = ln + 1;
+        let raw = raw.trim_end_matches('\r');
+        let mut tokens = raw.split_whitespace().peekable();
+        let Some(&first) = tokens.peek() else {
+            continue;
+        };
+        if !seen_header {
+            if !first.eq_ignore_ascii_case("gemcad") {
+                return Err(err(
+                    line,
+                    "not a GemCAD design: the first line must be the `GemCad` header".into(),
+                ));
+            }
+            seen_header = true;
+            continue;
+        }
+        let rest_after = |tag: &str| raw.trim_start()[tag.len()..].trim().to_string();
+        let number = |s: &str, what: &str| -> Result<f64, AscError> {
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(err(line, format!("{what} {s:?} is not a number"))),
+            }
+        };
+        match first {
+            "g" => {
+                tokens.next();
+                let teeth = tokens
+                    .next()
+                    .ok_or_else(|| err(line, "the gear line needs the number of teeth".into()))?;
+                let t = number(teeth, "gear teeth")?;
+                if t.fract() != 0.0 || !(1.0..=MAX_TEETH as f64).contains(&t) {
+                    return Err(err(
+                        line,
+                        format!("gear teeth {teeth} must be a whole number from 1 to {MAX_TEETH}"),
+                    ));
+                }
+                if !d.tiers.is_empty() {
+                    return Err(err(line, "the gear line must come before the tiers".into()));
+                }
+                d.teeth = t as u32;
+                if let Some(r) = tokens.next() {
+                    let r = number(r, "reference angle")?;
+                    if r.abs() > 360.0 {
+                        return Err(err(line, format!("reference angle {r} is beyond ±360°")));
+                    }
+                    d.reference_deg = r;
+                }
+                in_tier = false;
+            }
+            "y" => {
+                tokens.next();
+                let sym = tokens.next().map(|s| number(s, "symmetry")).transpose()?;
+                let mirror = tokens.next().map(|m| m.eq_ignore_ascii_case("y"));
+                if let Some(s) = sym {
+                    if s.fract() != 0.0 || !(1.0..=MAX_TEETH as f64).contains(&s) {
+                        return Err(err(
+                            line,
+                            format!("symmetry {s} must be a whole number ≥ 1"),
+                        ));
+                    }
+                    d.symmetry = Some((s as u32, mirror.unwrap_or(false)));
+                }
+                in_tier = false;
+            }
+            "I" => {
+                tokens.next();
+                if let Some(ri) = tokens.next() {
+                    d.refractive_index = Some(number(ri, "refractive index")?);
+                }
+                in_tier = false;
+            }
+            "H" => {
+                d.headings.push(rest_after("H"));
+                in_tier = false;
+            }
+            "F" => {
+                d.footers.push(rest_after("F"));
+                in_tier = false;
+            }
+            "a" => {
+                tokens.next();
+                let angle_s = tokens
+                    .next()
+                    .ok_or_else(|| err(line, "a tier needs an angle".into()))?;
+                let angle = number(angle_s, "angle")?;
+                if angle.abs() > 90.0 {
+                    return Err(err(line, format!("angle {angle} is beyond ±90°")));
+                }
+                let dist_s = tokens
+                    .next()
+                    .ok_or_else(|| err(line, "a tier needs a distance".into()))?;
+                let distance = number(dist_s, "distance")?;
+                if !(distance > 0.0 && distance <= 1e6) {
+                    return Err(err(
+                        line,
+                        format!("distance {distance} must be greater than 0 (and at most 1e6)"),
+                    ));
+                }
+                d.tiers.push(Tier {
+                    line,
+                    angle_deg: angle,
+                    pavilion: angle_s.starts_with('-'),
+                    distance,
+                    indices: Vec::new(),
+                    name: None,
+                    instructions: None,
+                });
+                let tier = d.tiers.last_mut().expect("pushed");
+                facets += tier_tokens(&mut tokens, tier, d.teeth, line, path)?;
+                in_tier = true;
+            }
+            _ if in_tier && (first == "n" || first == "G" || first.parse::<f64>().is_ok()) => {
+                // A continuation of the tier above.
+                let tier = d.tiers.last_mut().expect("in a tier");
+                facets += tier_tokens(&mut tokens, tier, d.teeth, line, path)?;
+            }
+            other => {
+                let shown: String = other.chars().take(20).collect();
+                return Err(err(line, format!("unknown record {shown:?}")));
+            }
+        }
+        if facets > MAX_FACETS {
+            return Err(err(line, format!("more than {MAX_FACETS} facets")));
+        }
+    }
+    if !seen_header {
+        return Err(err(1, "not a GemCAD design: the file is empty".into()));
+    }
+    if d.tiers.is_empty() {
+        return Err(AscError::Empty {
+            path: path.to_string(),
+        });
+    }
+    if let Some(t) = d.tiers.iter().find(|t| t.indices.is_empty()) {
+        return Err(err(t.line, "the tier has no index".into()));
+    }
+    Ok(d)
+}
+
+/// Reads the indices, label and instructions of a tier line (or its continuation); returns
+/// the number of indices read.
+fn tier_tokens<'a>(
+    tokens: &mut impl Iterator<Item = &'a str>,
+    tier: &mut Tier,
+    teeth: u32,
+    line: usize,
+    path: &str,
+) -> Result<usize, AscError> {
+    let before = tier.indices.len();
+    let err = |what: String| AscError::Syntax {
+        path: path.to_string(),
+        line,
+        what,
+    };
+    while let Some(t) = tokens.next() {
+        match t {
+            "n" => {
+                let name = tokens
+                    .next()
+                    .ok_or_else(|| err("the label `n` needs a name".into()))?;
+                tier.name = Some(name.chars().take(64).collect());
+            }
+            "G" => {
+                let rest: Vec<&str> = tokens.by_ref().collect();
+                tier.instructions = Some(rest.join(" "));
+            }
+            _ => {
+                let i: f64 = match t.parse::<f64>() {
+                    Ok(v) if v.is_finite() => v,
+                    _ => {
+                        let shown: String = t.chars().take(20).collect();
+                        return Err(err(format!("index {shown:?} is not a number")));
+                    }
+                };
+                if i < 0.0 || i > teeth as f64 {
+                    return Err(err(format!("index {t} outside the {teeth}-tooth gear")));
+                }
+                tier.indices.push(i);
+            }
+        }
+    }
+    Ok(tier.indices.len() - before)
+}
+
+/// The outward unit normal of a facet cut at `angle_deg` from the girdle plane (the pavilion
+/// side when `pavilion`) at azimuth `phi` (radians, from +x toward +z).
+pub fn facet_normal(angle_deg: f64, pavilion: bool, phi: f64) -> DVec3 {
+    let tilt = angle_deg.abs().to_radians();
+    let up = if pavilion { -1.0 } else { 1.0 };
+    DVec3::new(
+        tilt.sin() * phi.cos(),
+        up * tilt.cos(),
+        tilt.sin() * phi.sin(),
+    )
+}
+
+/// The half-spaces of a design, each facet with id `tier·MAX_FACETS + k`, with distances
+/// divided by `scale`.
+fn planes(d: &Design, scale: f64) -> Vec<Plane> {
+    let mut out = Vec::new();
+    for (ti, t) in d.tiers.iter().enumerate() {
+        for (k, &i) in t.indices.iter().enumerate() {
+            let phi = (d.reference_deg + 360.0 * i / d.teeth as f64).to_radians();
+            out.push(Plane {
+                n: facet_normal(t.angle_deg, t.pavilion, phi),
+                d: t.distance / scale,
+                facet: (ti * MAX_FACETS + k) as u32,
+            });
+        }
+    }
+    out
+}
+
+/// A built design: the mesh and the tiers that left no facet.
+#[derive(Clone, Debug)]
+pub struct Stone {
+    /// The stone, girdle diameter 1, table up.
+    pub mesh: Mesh,
+    /// Warnings: tiers cut away entirely by the others.
+    pub warnings: Vec<String>,
+}
+
+/// Builds the stone of a design.
+pub fn build(d: &Design, path: &str) -> Result<Stone, AscError> {
+    let open = || AscError::Open {
+        path: path.to_string(),
+    };
+    // First at unit size (the largest distance 1, well inside the clipper's box), to find the
+    // girdle; then again at the final scale, so the planes are exact at that scale.
+    let max_d = d.tiers.iter().map(|t| t.distance).fold(0.0, f64::max);
+    let unit = convex_from_planes(&planes(d, max_d)).map_err(|_| open())?;
+    if unit.triangles.is_empty() || unit.volume() <= 0.0 {
+        return Err(open());
+    }
+    let surviving = |m: &Mesh, ti: usize| m.facets.iter().any(|&f| f as usize / MAX_FACETS == ti);
+    let girdle = d
+        .tiers
+        .iter()
+        .enumerate()
+        .filter(|(ti, t)| t.angle_deg.abs() == 90.0 && surviving(&unit, *ti))
+        .map(|(_, t)| t.distance / max_d)
+        .fold(0.0, f64::max);
+    let radius = if girdle > 0.0 {
+        girdle
+    } else {
+        unit.positions
+            .iter()
+            .map(|p| (p.x as f64).hypot(p.z as f64))
+            .fold(0.0, f64::max)
+    };
+    if radius <= 0.0 {
+        return Err(open());
+    }
+    // Distances in design units → girdle radius 0.5.
+    let mesh = convex_from_planes(&planes(d, max_d * radius / 0.5)).map_err(|_| open())?;
+    let warnings = d
+        .tiers
+        .iter()
+        .enumerate()
+        .filter(|(ti, _)| !surviving(&mesh, *ti))
+        .map(|(_, t)| {
+            format!(
+                "{path}:{}: a facet is cut away entirely: {} leaves no face on the stone",
+                t.line,
+                t.label()
+            )
+        })
+        .collect();
+    Ok(Stone { mesh, warnings })
+}
+
+/// Reads, parses and builds a design file (a regular file of at most
+/// [`MAX_MESH_BYTES`](crate::input::MAX_MESH_BYTES)).
+pub fn load(path: &Path) -> Result<Stone, AscError> {
+    let name = path.display().to_string();
+    let bytes = crate::input::read_regular(path, crate::input::MAX_MESH_BYTES, "design file")
+        .map_err(|source| AscError::Io {
+            path: name.clone(),
+            source,
+        })?;
+    let design = parse(&decode(&bytes), &name)?;
+    build(&design, &name)
+}
