@@ -267,7 +267,9 @@ pub fn plan(scene: &Scene, frames: &[u32], overwrite: bool) -> Vec<(u32, bool)> 
         .collect()
 }
 
-/// Removes temporary files of the selected frames that dead processes left behind.
+/// Removes temporary files that dead processes left behind: those of the selected frames
+/// and the statistics file's (an update killed between its write and its rename). The
+/// statistics `.lock` file is kept: it is empty and every run reuses it.
 fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
     let dir = Path::new(&scene.spec.output.dir);
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -275,14 +277,9 @@ fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
     };
     let finals: Vec<String> = frames
         .iter()
-        .filter_map(|&f| {
-            Some(
-                frame_path(scene, f)
-                    .file_name()?
-                    .to_string_lossy()
-                    .into_owned(),
-            )
-        })
+        .map(|&f| frame_path(scene, f))
+        .chain(std::iter::once(stats_path(scene)))
+        .filter_map(|p| Some(p.file_name()?.to_string_lossy().into_owned()))
         .collect();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();

@@ -12,3 +12,4 @@ mod render;
 mod sequences;
 mod shapes;
 mod spectrum;
+mod trust;
