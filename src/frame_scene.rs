@@ -67,16 +67,58 @@ pub enum Surface {
 pub struct Emission {
     /// Smooth radiance.
     pub smooth: Smooth,
-    /// Line weights, indexed like `FrameScene::lines`.
-    pub lines: Vec<f32>,
+    /// This emission's own lines, in the order of `FrameScene::lines`. Sparse on purpose:
+    /// a dense weight per distinct line of the scene made the build and every diffuse hit
+    /// cost lights × lines (quadratic in the number of lights with distinct lines).
+    pub lines: Vec<Line>,
+}
+
+/// One spectral line of an emission.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Line {
+    /// Index into `FrameScene::lines`.
+    pub index: u32,
+    /// Wavelength, nm (equal to `FrameScene::lines[index]`).
+    pub lambda: f32,
+    /// Weight (the integral of the delta).
+    pub weight: f32,
 }
 
 impl Emission {
+    /// The emission of `s` with its lines located in the sorted, deduplicated table `lines`
+    /// (which holds every wavelength of `s`'s spikes): O(k log n) for k own lines.
     fn new(s: &Spectrum, lines: &[f32]) -> Emission {
+        let mut own: Vec<Line> = Vec::with_capacity(s.spikes().len());
+        for spike in s.spikes() {
+            let Ok(i) = lines.binary_search_by(|l| l.total_cmp(&spike.lambda)) else {
+                continue;
+            };
+            // Exact equality as `Spectrum::spike_at` matched (a NaN wavelength matches
+            // nothing).
+            if lines[i] != spike.lambda {
+                continue;
+            }
+            own.push(Line {
+                index: i as u32,
+                lambda: spike.lambda,
+                weight: spike.weight,
+            });
+        }
+        // Stable: of two spikes at one wavelength the first wins, as `spike_at` finds it.
+        own.sort_by_key(|l| l.index);
+        own.dedup_by_key(|l| l.index);
         Emission {
             smooth: s.smooth,
-            lines: lines.iter().map(|&l| s.spike_at(l)).collect(),
+            lines: own,
         }
+    }
+
+    /// The weight of line `index` of `FrameScene::lines`, or zero.
+    #[inline]
+    pub fn line(&self, index: u32) -> f32 {
+        self.lines
+            .binary_search_by_key(&index, |l| l.index)
+            .map_or(0.0, |k| self.lines[k].weight)
     }
 }
 

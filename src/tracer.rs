@@ -222,7 +222,7 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         w.n.rays += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
+            w.out.xyz += white_emission(&s.background, &r.throughput);
             return;
         };
         w.out.hit |= camera;
@@ -233,11 +233,7 @@ impl<'a> Tracer<'a> {
         match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
-                    w.out.xyz += white_emission(
-                        &s.lights[*light as usize].emission,
-                        &r.throughput,
-                        &s.lines,
-                    );
+                    w.out.xyz += white_emission(&s.lights[*light as usize].emission, &r.throughput);
                 }
             }
             Surface::Mirror { reflectance } => {
@@ -259,7 +255,7 @@ impl<'a> Tracer<'a> {
                 for (j, e) in s.lights.iter().enumerate() {
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
-                        w.out.xyz += g * white_emission(&e.emission, &tp, &s.lines);
+                        w.out.xyz += g * white_emission(&e.emission, &tp);
                     }
                 }
             }
@@ -431,7 +427,7 @@ impl<'a> Tracer<'a> {
     fn mono_emission(&self, e: &Emission, r: &MonoRay) -> f32 {
         match r.kind {
             Mono::Band(b) => b * e.smooth.eval(r.lambda),
-            Mono::Line(i) => e.lines[i as usize],
+            Mono::Line(i) => e.line(i),
         }
     }
 
@@ -612,13 +608,13 @@ struct SplitAt {
 }
 
 /// XYZ of a white ray's throughput times an emission: the smooth product integrated, plus
-/// each line weighted by the throughput at its wavelength (Eq. 7).
+/// each of the emission's own lines weighted by the throughput at its wavelength (Eq. 7).
 #[inline]
-fn white_emission(e: &Emission, tp: &Smooth, lines: &[f32]) -> Vec3 {
+fn white_emission(e: &Emission, tp: &Smooth) -> Vec3 {
     let mut v = xyz_smooth_product(tp, &e.smooth);
-    for (w, &l) in e.lines.iter().zip(lines) {
-        if *w > 0.0 {
-            v += (*w * tp.eval(l)) * cmf(l);
+    for l in &e.lines {
+        if l.weight > 0.0 {
+            v += (l.weight * tp.eval(l.lambda)) * cmf(l.lambda);
         }
     }
     v

@@ -66,3 +66,48 @@ fn a_stale_statistics_temporary_is_removed() {
     );
     assert!(Path::new(&out).join("trust.stats.jsonl").exists());
 }
+
+/// `n` small square emitters in a grid above the origin, light `i` with `k` lines of its own
+/// (every wavelength distinct in the scene), with `tracer` settings and `gems` in RON.
+fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &str) -> String {
+    let lights: Vec<String> = (0..n)
+        .map(|i| {
+            let (x, z) = ((i % 64) as f32 * 0.2 - 6.4, (i / 64) as f32 * 0.2 - 6.4);
+            let lines: Vec<String> = (0..k)
+                .map(|j| {
+                    format!(
+                        "({:.4}, 1.0)",
+                        400.0 + ((i * k + j) as f32 * 0.0071) % 380.0
+                    )
+                })
+                .collect();
+            format!(
+                "(shape: Rect(width: 0.1, height: 0.1), emission: (spectrum: Lines([{}]), \
+                 strength: Radiance(1.0)), transform: (translation: ({x}, 4, {z})), \
+                 target: ({x}, 0, {z}))",
+                lines.join(",")
+            )
+        })
+        .collect();
+    format!(
+        r#"(name: "many", output: (resolution: ({}, {})), tracer: ({tracer}),
+            camera: (position: (0, 2.6, 1.75), target: (0, 0, 0), fov_deg: 30.0),
+            lights: [{}], gems: [{gems}])"#,
+        resolution.0,
+        resolution.1,
+        lights.join(",\n")
+    )
+}
+
+#[test]
+fn the_frame_build_is_linear_in_the_lights() {
+    // 2,000 lights with 16 distinct lines each: 32,000 lines in the scene. A dense weight
+    // per light and scene line was 64 M entries; the sparse lists hold 32,000.
+    let seq = many_lights(2000, 16, (4, 4), "spp: 1", "");
+    let (_, record) = crate::util::render(&seq, 0);
+    assert!(
+        record.build_seconds < 2.0,
+        "built in {} s (a complexity guard, not a benchmark)",
+        record.build_seconds
+    );
+}
