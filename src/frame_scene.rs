@@ -6,6 +6,7 @@
 //! background and the camera. The tracer reads only this, so it runs on every core without
 //! locks and the ECS never enters the hot loop.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use glam::{Vec3, Vec3A, Vec4};
@@ -354,6 +355,21 @@ fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, 
 
 /// Builds the frame scene from the posed world.
 pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
+    extract_cancellable(world, background, aspect, &crate::tracer::NEVER)
+        .expect("a flag that is never raised does not cancel")
+}
+
+/// [`extract`], abandoned (`None`) once `stop` is non-zero: polled between lights and
+/// between gems, so tens of thousands of them do not delay a signal. The BVH build of one
+/// huge mesh cannot be polled (obvhs has no hook), nor can a single mesh's transform; those
+/// are bounded by the mesh size the validation allows.
+pub fn extract_cancellable(
+    world: &World,
+    background: &Spectrum,
+    aspect: f32,
+    stop: &AtomicUsize,
+) -> Option<FrameScene> {
+    let cancelled = || stop.load(Ordering::Relaxed) != 0;
     let mut tris: Vec<Triangle> = Vec::new();
     let mut prims: Vec<Prim> = Vec::new();
     let mut surfaces: Vec<Surface> = Vec::new();
@@ -397,6 +413,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     let mut lights = Vec::new();
     let mut has_smooth_emission = !background.smooth.is_zero();
     for (t, l) in &lights_in {
+        if cancelled() {
+            return None;
+        }
         let surface = surfaces.len() as u32;
         surfaces.push(Surface::Emitter {
             light: lights.len() as u32,
@@ -435,6 +454,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
 
     let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
     for (t, g) in &gems {
+        if cancelled() {
+            return None;
+        }
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {
@@ -455,6 +477,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
     }
 
+    if cancelled() {
+        return None;
+    }
     let start = std::time::Instant::now();
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
@@ -484,7 +509,7 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     let right = forward.cross(cam.up).normalize();
     let up = right.cross(forward);
 
-    FrameScene {
+    Some(FrameScene {
         bvh,
         tris: rt,
         prims,
@@ -506,5 +531,5 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
                 .unwrap_or(cam.position.distance(cam.target)),
         },
         bvh_seconds,
-    }
+    })
 }

@@ -208,8 +208,8 @@ fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
 }
 
 /// Installs SIGINT and SIGTERM handlers: the first signal asks the run to stop (it
-/// finishes the tile in hand, removes its temporary file and exits 130 or 143); a second
-/// one exits at once.
+/// abandons the frame in hand within a second, removes its temporary file and exits 130 or
+/// 143); a second one exits at once.
 fn stop_flag() -> Arc<AtomicUsize> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = Arc::new(AtomicUsize::new(0));

@@ -19,14 +19,14 @@ use crate::colour::xyz_to_srgb_matrix;
 use crate::film::{
     frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, write_synced, Film,
 };
-use crate::frame_scene::{extract, FrameScene};
+use crate::frame_scene::{extract_cancellable, FrameScene};
 use crate::preview::write_preview;
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
 use crate::stats::{mrays, totals, upsert_record, Derived};
 use crate::stats::{Counters, FrameRecord};
-use crate::tracer::{Scratch, Tracer};
+use crate::tracer::{Scratch, Tracer, NEVER};
 
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
@@ -73,8 +73,12 @@ impl RenderError {
 pub struct Hooks<'a> {
     /// Called after each tile.
     pub on_tile: &'a (dyn Fn() + Sync),
-    /// Polled before each tile; once it returns true the remaining tiles are skipped.
-    pub cancelled: &'a (dyn Fn() -> bool + Sync),
+    /// The stop flag: non-zero (a signal number) once the frame must be abandoned. It must
+    /// only go from zero to non-zero. An atomic rather than a callback because the tracer
+    /// polls it per ray, where a relaxed load is free and a dynamic call is not; polled
+    /// between lights and gems of the build, per tile, per sample and inside the tracer, it
+    /// stops a frame well within a second whatever the settings.
+    pub stop: &'a AtomicUsize,
 }
 
 impl Hooks<'static> {
@@ -82,7 +86,7 @@ impl Hooks<'static> {
     pub fn none() -> Hooks<'static> {
         Hooks {
             on_tile: &|| {},
-            cancelled: &|| false,
+            stop: &NEVER,
         }
     }
 }
@@ -95,7 +99,8 @@ struct TileOut {
     n: Counters,
 }
 
-/// Renders one frame scene into a film, or `None` if cancelled part-way.
+/// Renders one frame scene into a film, or `None` if cancelled part-way (never a partial
+/// film: a sample the tracer cut short is caught by the check after it).
 pub fn render_frame(
     fs: &FrameScene,
     settings: &TracerSettings,
@@ -104,7 +109,7 @@ pub fn render_frame(
     height: u32,
     hooks: Hooks,
 ) -> Option<(Film, Counters)> {
-    let tracer = Tracer::new(fs, settings);
+    let tracer = Tracer::cancellable(fs, settings, hooks.stop);
     let to_rgb = xyz_to_srgb_matrix();
     let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE))
         .flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
@@ -113,7 +118,7 @@ pub fn render_frame(
     let results: Vec<TileOut> = tiles
         .par_iter()
         .map_init(Scratch::default, |scratch, &(x0, y0)| {
-            if (hooks.cancelled)() {
+            if tracer.cancelled() {
                 return None;
             }
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
@@ -143,6 +148,9 @@ pub fn render_frame(
                             &sampler,
                         );
                         let v = tracer.trace(o, d, &mut sampler, scratch, &mut n);
+                        if tracer.cancelled() {
+                            return None;
+                        }
                         xyz += v.xyz;
                         hits += v.hit as u32;
                         split_count += v.splits;
@@ -192,7 +200,12 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
     run_systems(&mut scene.world, frame as f32);
-    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
+    let fs = extract_cancellable(
+        &scene.world,
+        &scene.background,
+        w as f32 / h as f32,
+        hooks.stop,
+    )?;
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
@@ -309,8 +322,9 @@ fn check_output_dir(dir: &Path) -> Result<(), RenderError> {
 }
 
 /// Renders `frames` of `scene`: one EXR per frame and one statistics record per frame.
-/// Frames with a complete EXR are skipped unless `overwrite`; a stop signal ends the run
-/// between tiles, removes its temporary file and returns [`RenderError::Interrupted`].
+/// Frames with a complete EXR are skipped unless `overwrite`; a stop signal abandons the
+/// frame in hand (within a second), removes its temporary file and returns
+/// [`RenderError::Interrupted`].
 pub fn run(
     scene: &mut Scene,
     frames: &[u32],
@@ -381,10 +395,9 @@ pub fn run(
         frame_bar.set_prefix(format!("frame {frame}"));
         let fb = frame_bar.clone();
         let on_tile = move || fb.inc(1);
-        let cancelled = || stop_signal() != 0;
         let hooks = Hooks {
             on_tile: &on_tile,
-            cancelled: &cancelled,
+            stop: opts.stop.as_deref().unwrap_or(&NEVER),
         };
         let Some((film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
             // Only a stop signal cuts a frame short.

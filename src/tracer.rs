@@ -22,8 +22,15 @@
 //! each monochromatic contribution. No allocation happens per ray: the stacks live in a
 //! per-thread [`Scratch`], and the mono rays of one split sit next to each other on their
 //! stack, ready to be traced as a wavelength bundle.
+//!
+//! **Cancellation.** A stop flag is polled with a relaxed atomic load (a plain load on
+//! x86-64 and aarch64) per popped ray, per light of a diffuse hit, per shadow sample and per
+//! stratum of a split, so no setting (sample counts, thousands of lights, deep trees) keeps
+//! a signal waiting. A sample cut short returns garbage; the frame loop sees the flag after
+//! the sample and drops the whole frame, so a frame that completes never saw a cut.
 
 use std::f32::consts::PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -122,21 +129,43 @@ struct Walk<'w> {
     jitter: f32,
 }
 
+/// A stop flag that is never raised.
+pub static NEVER: AtomicUsize = AtomicUsize::new(0);
+
 /// Traces camera samples through one frame scene.
 pub struct Tracer<'a> {
     scene: &'a FrameScene,
     settings: &'a TracerSettings,
     band: f32,
+    stop: &'a AtomicUsize,
 }
 
 impl<'a> Tracer<'a> {
-    /// A tracer for `scene` with `settings`.
+    /// A tracer for `scene` with `settings`, never cancelled.
     pub fn new(scene: &'a FrameScene, settings: &'a TracerSettings) -> Tracer<'a> {
+        Tracer::cancellable(scene, settings, &NEVER)
+    }
+
+    /// A tracer that abandons the sample in hand once `stop` is non-zero. `stop` must only
+    /// ever go from zero to non-zero (a signal number), so that a caller that finds it zero
+    /// after a sample knows the sample ran to the end.
+    pub fn cancellable(
+        scene: &'a FrameScene,
+        settings: &'a TracerSettings,
+        stop: &'a AtomicUsize,
+    ) -> Tracer<'a> {
         Tracer {
             scene,
             settings,
             band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
+            stop,
         }
+    }
+
+    /// Whether the render is being stopped: one relaxed load, cheap enough per ray.
+    #[inline(always)]
+    pub fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) != 0
     }
 
     /// The camera ray through image position (`x`, `y`) in pixels, top-left origin.
@@ -200,11 +229,17 @@ impl<'a> Tracer<'a> {
             true,
         );
         while let Some(r) = w.scratch.white.pop() {
+            if self.cancelled() {
+                break;
+            }
             self.white_ray(r, &mut w, false);
         }
         if !w.scratch.mono.is_empty() {
             let mono_start = Instant::now();
             while let Some(r) = w.scratch.mono.pop() {
+                if self.cancelled() {
+                    break;
+                }
                 self.mono_ray(r, &mut w);
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
@@ -253,6 +288,9 @@ impl<'a> Tracer<'a> {
             Surface::Diffuse { albedo } => {
                 let tp = r.throughput.mul(albedo);
                 for (j, e) in s.lights.iter().enumerate() {
+                    if self.cancelled() {
+                        break;
+                    }
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
                         w.out.xyz += g * white_emission(&e.emission, &tp);
@@ -372,11 +410,17 @@ impl<'a> Tracer<'a> {
         };
         if s.has_smooth_emission {
             for k in 0..self.settings.wavelengths {
+                if self.cancelled() {
+                    break;
+                }
                 let lambda = STRATA_NM.0 + (k as f32 + w.jitter) * self.band;
                 spawn(lambda, Mono::Band(self.band), w);
             }
         }
         for (i, &l) in s.lines.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
             spawn(l, Mono::Line(i as u32), w);
         }
     }
@@ -463,6 +507,9 @@ impl<'a> Tracer<'a> {
                 let weight = r.throughput * albedo.eval(r.lambda);
                 let mut sum = 0.0;
                 for (j, e) in s.lights.iter().enumerate() {
+                    if self.cancelled() {
+                        break;
+                    }
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
                         sum += g * self.mono_emission(&e.emission, &r);
@@ -520,6 +567,9 @@ impl<'a> Tracer<'a> {
         let o = p + ns * eps;
         let mut g = 0.0;
         for k in 0..m {
+            if self.cancelled() {
+                break;
+            }
             let u = (k as f32 + w.sampler.next_light()) / m as f32;
             let (q, nl) = e.sample(u, w.sampler.next_light(), w.sampler.next_light());
             let to = q - o;
