@@ -263,7 +263,11 @@ fn render(args: RenderArgs) -> ExitCode {
     };
     match run(&mut scene, &frames, &opts) {
         Ok(_) => ExitCode::SUCCESS,
-        Err(e) => fail(e.exit_code(), e),
+        // Timestamped like every line of the render before it, for farm logs.
+        Err(e) => {
+            eprintln!("{}", gemfire::progress::stamped(&format!("gemfire: {e}")));
+            ExitCode::from(e.exit_code())
+        }
     }
 }
 

@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -21,6 +21,7 @@ use crate::film::{
 };
 use crate::frame_scene::{extract_cancellable, FrameScene};
 use crate::preview::write_preview;
+use crate::progress::{self, stamped, FrameProgress};
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
@@ -71,8 +72,8 @@ impl RenderError {
 /// Callbacks of a frame render: progress after each tile, and whether to stop.
 #[derive(Clone, Copy)]
 pub struct Hooks<'a> {
-    /// Called after each tile.
-    pub on_tile: &'a (dyn Fn() + Sync),
+    /// Called after each tile with its counters (for progress and the live ray rate).
+    pub on_tile: &'a (dyn Fn(&Counters) + Sync),
     /// The stop flag: non-zero (a signal number) once the frame must be abandoned. It must
     /// only go from zero to non-zero. An atomic rather than a callback because the tracer
     /// polls it per ray, where a relaxed load is free and a dynamic call is not; polled
@@ -85,7 +86,7 @@ impl Hooks<'static> {
     /// No progress, never cancelled.
     pub fn none() -> Hooks<'static> {
         Hooks {
-            on_tile: &|| {},
+            on_tile: &|_| {},
             stop: &NEVER,
         }
     }
@@ -161,7 +162,7 @@ pub fn render_frame(
                     rays.push((n.rays - rays_before) as f32 / spp as f32);
                 }
             }
-            (hooks.on_tile)();
+            (hooks.on_tile)(&n);
             Some(TileOut {
                 rgba,
                 splits,
@@ -301,8 +302,11 @@ fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
         }
         if is_stale_temp(&e.path()) && std::fs::remove_file(e.path()).is_ok() {
             eprintln!(
-                "removed {} (left by an interrupted run)",
-                e.path().display()
+                "{}",
+                stamped(&format!(
+                    "removed {} (left by an interrupted run)",
+                    e.path().display()
+                ))
             );
         }
     }
@@ -360,8 +364,11 @@ pub fn run(
     for &(f, render) in &plan {
         if !render {
             eprintln!(
-                "skip frame {f}: {} is complete",
-                frame_path(scene, f).display()
+                "{}",
+                stamped(&format!(
+                    "skip frame {f}: {} is complete",
+                    frame_path(scene, f).display()
+                ))
             );
             summary.skipped.push(f);
         }
@@ -386,20 +393,62 @@ pub fn run(
     ));
     overall.set_prefix(scene.spec.name.clone());
     let frame_bar = multi.add(ProgressBar::new(tiles));
-    frame_bar.set_style(style("{prefix:>10} [{bar:30}] {pos}/{len} tiles"));
+    // The message carries the frame's Mrays/s, updated per tile; indicatif's ETA follows
+    // the tiles from the first one on, and the steady tick keeps both moving between tiles.
+    frame_bar.set_style(style(
+        "{prefix:>10} [{bar:30}] {pos}/{len} tiles, {msg}, ETA {eta}",
+    ));
+    if terminal {
+        frame_bar.enable_steady_tick(Duration::from_millis(500));
+    }
+    let every = progress::interval();
+    // Plain lines carry a timestamp; on a terminal they go above the bars.
+    let say = |line: String| {
+        let line = stamped(&line);
+        if terminal {
+            multi.println(line).ok();
+        } else {
+            eprintln!("{line}");
+        }
+    };
 
     let stats = stats_path(scene);
     for (i, &frame) in todo.iter().enumerate() {
         interrupted()?;
         frame_bar.reset();
         frame_bar.set_prefix(format!("frame {frame}"));
+        frame_bar.set_message("0.00 Mrays/s");
+        let live = FrameProgress::new(frame, tiles);
         let fb = frame_bar.clone();
-        let on_tile = move || fb.inc(1);
+        let on_tile = |n: &Counters| {
+            live.tile_done(n.rays);
+            fb.set_message(format!("{:.2} Mrays/s", live.mrays_per_s()));
+            fb.inc(1);
+        };
         let hooks = Hooks {
             on_tile: &on_tile,
             stop: opts.stop.as_deref().unwrap_or(&NEVER),
         };
-        let Some((film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
+        if !terminal {
+            say(format!(
+                "start frame {frame} ({}/{}): {tiles} tiles",
+                i + 1,
+                todo.len()
+            ));
+        }
+        // Off a terminal a ticker prints progress lines while the frame renders; dropping
+        // the sender at the end of the scope stops it.
+        let rendered = std::thread::scope(|sc| {
+            let (tx, rx) = std::sync::mpsc::channel::<()>();
+            if !terminal {
+                let live = &live;
+                sc.spawn(move || live.tick(every, rx));
+            }
+            let r = pool.install(|| render_one(scene, frame, hooks));
+            drop(tx);
+            r
+        });
+        let Some((film, record)) = rendered else {
             // Only a stop signal cuts a frame short.
             return Err(RenderError::Interrupted(stop_signal().max(1) as i32));
         };
@@ -435,7 +484,7 @@ pub fn run(
                 .map_err(|source| RenderError::Io { path: png, source })?;
         }
         overall.inc(1);
-        let line = format!(
+        say(format!(
             "frame {frame} ({}/{}): {:.2} s, {:.2} Mrays/s, {} splits -> {}",
             i + 1,
             todo.len(),
@@ -443,12 +492,7 @@ pub fn run(
             record.mrays_per_s,
             record.counters.splits,
             path.display()
-        );
-        if terminal {
-            multi.println(line).ok();
-        } else {
-            eprintln!("{line}");
-        }
+        ));
         summary.records.push(record);
         summary.written.push(path);
     }

@@ -200,7 +200,7 @@ fn resume_skips_complete_frames_and_rerenders_truncated_ones() {
     // --overwrite renders everything; the statistics keep one record per frame.
     let (_, _, err) = render(&file, &out, &["--frames", "0-2", "--overwrite"]);
     assert_eq!(
-        err.lines().filter(|l| l.starts_with("frame ")).count(),
+        err.lines().filter(|l| l.contains("Z frame ")).count(),
         3,
         "{err}"
     );

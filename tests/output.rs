@@ -49,7 +49,7 @@ fn a_render_writes_frames_stats_and_log_lines() {
     assert!(o.status.success(), "{err}");
     // One plain line per frame (stderr is a pipe here), then the summary.
     assert_eq!(
-        err.lines().filter(|l| l.starts_with("frame ")).count(),
+        err.lines().filter(|l| l.contains("Z frame ")).count(),
         3,
         "{err}"
     );

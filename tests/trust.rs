@@ -2,8 +2,11 @@
 //! settings, reports progress a log can read, never writes a non-finite pixel, builds each
 //! frame in time linear in its lights, and cleans every temporary file a killed run leaves.
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{channel, Receiver};
+use std::time::{Duration, Instant};
 
 use crate::util::tempdir;
 
@@ -109,5 +112,158 @@ fn the_frame_build_is_linear_in_the_lights() {
         record.build_seconds < 2.0,
         "built in {} s (a complexity guard, not a benchmark)",
         record.build_seconds
+    );
+}
+
+/// Starts `gemfire render` with stderr piped; its lines arrive on the receiver.
+fn spawn(file: &str, out: &str, extra: &[&str]) -> (Child, Receiver<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args(["render", file, "--out", out])
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let err = child.stderr.take().unwrap();
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    (child, rx)
+}
+
+/// Waits (at most a minute) for a stderr line containing `what`.
+fn wait_for_line(rx: &Receiver<String>, what: &str) {
+    let t = Instant::now();
+    loop {
+        let left = Duration::from_secs(60).saturating_sub(t.elapsed());
+        match rx.recv_timeout(left) {
+            Ok(l) if l.contains(what) => return,
+            Ok(_) => {}
+            Err(e) => panic!("no line with {what:?}: {e}"),
+        }
+    }
+}
+
+/// Starts a render of one very slow frame, sends SIGTERM once it is tracing, and checks
+/// that it exits 143 within 1.5 s leaving neither an EXR nor a temporary file.
+fn sigterm_stops_within_a_second(seq: &str) {
+    let (_d, file, out) = setup(seq);
+    let (mut child, rx) = spawn(&file, &out, &["--frames", "0"]);
+    wait_for_line(&rx, "start frame 0");
+    // Past the build, well into the first samples.
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(child.try_wait().unwrap().is_none(), "still rendering");
+    let t = Instant::now();
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let waited = t.elapsed();
+    assert_eq!(status.code(), Some(143));
+    assert!(
+        waited < Duration::from_millis(1500),
+        "stopped {waited:?} after the signal"
+    );
+    let left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".exr") || n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "no frame, no temporary file: {left:?}");
+}
+
+#[test]
+fn sigterm_stops_a_million_samples_per_pixel_within_a_second() {
+    // One tile whose every pixel takes minutes: only polling per sample and per ray helps.
+    sigterm_stops_within_a_second(
+        &SEQ.replace("resolution: (32, 24)", "resolution: (16, 16)")
+            .replace("spp: 2", "spp: 1000000"),
+    );
+}
+
+#[test]
+fn sigterm_stops_thousands_of_lights_and_shadow_samples_within_a_second() {
+    // Every camera sample on the floor casts 4,000 × 1,024 shadow rays: seconds per sample,
+    // so the tracer must poll inside the per-light and the shadow-sample loops.
+    let floor = "(shape: Slab(width: 40, height: 0.1, depth: 40), \
+                 material: Diffuse(albedo: Constant(0.5)))";
+    sigterm_stops_within_a_second(&many_lights(
+        4000,
+        1,
+        (16, 16),
+        "spp: 1, shadow_samples: 1024",
+        floor,
+    ));
+}
+
+#[test]
+fn a_piped_log_gets_timestamped_progress_lines_during_a_long_frame() {
+    // About 3 s of tracing with a progress line every second.
+    let seq = SEQ.replace("spp: 2", "spp: 600");
+    let (_d, file, out) = setup(&seq);
+    let (code, err) = render(
+        &file,
+        &out,
+        &["--frames", "0", "--resolution", "32x32"],
+        &[("GEMFIRE_PROGRESS_SECONDS", "1")],
+    );
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    let frame_line = lines
+        .iter()
+        .position(|l| l.contains("Z frame 0 (1/1)"))
+        .unwrap_or_else(|| panic!("a frame line: {err}"));
+    let stamped = |l: &str| {
+        let (ts, _) = l.split_once(' ').unwrap_or_default();
+        let b = ts.as_bytes();
+        ts.len() == 20
+            && b[4] == b'-'
+            && b[10] == b'T'
+            && b[19] == b'Z'
+            && humantime::parse_rfc3339(ts).is_ok()
+    };
+    assert!(stamped(lines[frame_line]), "{}", lines[frame_line]);
+    assert!(
+        lines[..frame_line]
+            .iter()
+            .any(|l| stamped(l) && l.contains("progress frame 0") && l.contains(" tiles")),
+        "a timestamped progress line before the frame line: {err}"
+    );
+}
+
+#[test]
+fn a_stop_flag_cuts_even_one_diffuse_hit_short() {
+    // Settings no sequence file may hold (the library does not re-validate): one camera
+    // sample on the floor would cast 1,000 × 2²⁴ shadow rays, hours of work inside a single
+    // `direct` loop. The stop flag must end it within a second, with no film.
+    let floor = "(shape: Slab(width: 40, height: 0.1, depth: 40), \
+                 material: Diffuse(albedo: Constant(0.5)))";
+    let mut s = crate::util::scene(&many_lights(1000, 1, (1, 1), "spp: 1", floor));
+    s.spec.tracer.shadow_samples = 1 << 24;
+    let stop = std::sync::atomic::AtomicUsize::new(0);
+    let hooks = gemfire::render::Hooks {
+        on_tile: &|_| {},
+        stop: &stop,
+    };
+    let stopped_at = std::thread::scope(|sc| {
+        let flag = &stop;
+        let setter = sc.spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            flag.store(15, std::sync::atomic::Ordering::Relaxed);
+            Instant::now()
+        });
+        assert!(gemfire::render::render_one(&mut s, 0, hooks).is_none());
+        let returned = Instant::now();
+        returned.duration_since(setter.join().unwrap())
+    });
+    assert!(
+        stopped_at < Duration::from_secs(1),
+        "returned {stopped_at:?} after the flag"
     );
 }
