@@ -156,7 +156,14 @@ pub fn render_frame(
                         hits += v.hit as u32;
                         split_count += v.splits;
                     }
-                    let rgb = to_rgb * (xyz / spp as f32);
+                    // Finite samples can still overflow when summed over many samples or
+                    // turned into RGB: such a pixel is zeroed and counted, so no non-finite
+                    // value ever reaches the film. A finite pixel is computed as before.
+                    let mut rgb = to_rgb * (xyz / spp as f32);
+                    if !xyz.is_finite() || !rgb.is_finite() {
+                        n.nan_samples += 1;
+                        rgb = Vec3::ZERO;
+                    }
                     rgba.push([rgb.x, rgb.y, rgb.z, hits as f32 / spp as f32]);
                     splits.push(split_count as f32 / spp as f32);
                     rays.push((n.rays - rays_before) as f32 / spp as f32);
@@ -531,7 +538,7 @@ pub fn summary_table(records: &[FrameRecord]) -> String {
         t.tir,
         "cut (depth / weight)",
         format!("{} / {}", t.cut_depth, t.cut_weight),
-        "NaN samples",
+        "non-finite samples (zeroed)",
         t.nan_samples,
     )
 }

@@ -30,7 +30,9 @@ pub struct Counters {
     pub cut_depth: u64,
     /// Rays not traced because their throughput fell below the cut-off.
     pub cut_weight: u64,
-    /// Camera samples that came out NaN or infinite (counted and zeroed).
+    /// Non-finite (NaN or infinite) samples, zeroed: camera samples that came out NaN or
+    /// ±inf, plus pixels whose sum over their samples, or whose RGB, overflowed to ±inf
+    /// (each such pixel counts once). The key keeps its historical name.
     pub nan_samples: u64,
     /// CPU nanoseconds spent tracing camera samples, summed over threads.
     pub trace_ns: u64,

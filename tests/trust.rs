@@ -267,3 +267,25 @@ fn a_stop_flag_cuts_even_one_diffuse_hit_short() {
         "returned {stopped_at:?} after the flag"
     );
 }
+
+#[test]
+fn overflowing_light_yields_a_finite_film_and_counts_non_finite_samples() {
+    // A radiance no sequence file may hold, set through the library: each camera sample
+    // that sees the light is finite (Y ≈ 1e38), but four of them sum past f32::MAX.
+    let seq = r#"(name: "hot", output: (resolution: (8, 8)), tracer: (spp: 4),
+        camera: (position: (0, 0, 5), target: (0, 0, 0), fov_deg: 10.0),
+        lights: [(shape: Rect(width: 20, height: 20),
+                  emission: (spectrum: D65, strength: Radiance(1.0)),
+                  transform: (translation: (0, 0, -3)), target: (0, 0, 10))])"#;
+    let mut s = crate::util::scene(seq);
+    for l in s.world.query_mut::<&mut gemfire::components::Light>() {
+        l.strength = gemfire::sequence::Strength::Radiance(1e38);
+    }
+    let (film, record) =
+        gemfire::render::render_one(&mut s, 0, gemfire::render::Hooks::none()).unwrap();
+    assert!(
+        film.rgba.iter().flatten().all(|v| v.is_finite()),
+        "only finite pixels"
+    );
+    assert!(record.counters.nan_samples > 0, "{:?}", record.counters);
+}
