@@ -6,6 +6,7 @@
 //! background and the camera. The tracer reads only this, so it runs on every core without
 //! locks and the ECS never enters the hot loop.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use glam::{Vec3, Vec3A, Vec4};
@@ -67,16 +68,58 @@ pub enum Surface {
 pub struct Emission {
     /// Smooth radiance.
     pub smooth: Smooth,
-    /// Line weights, indexed like `FrameScene::lines`.
-    pub lines: Vec<f32>,
+    /// This emission's own lines, in the order of `FrameScene::lines`. Sparse on purpose:
+    /// a dense weight per distinct line of the scene made the build and every diffuse hit
+    /// cost lights × lines (quadratic in the number of lights with distinct lines).
+    pub lines: Vec<Line>,
+}
+
+/// One spectral line of an emission.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Line {
+    /// Index into `FrameScene::lines`.
+    pub index: u32,
+    /// Wavelength, nm (equal to `FrameScene::lines[index]`).
+    pub lambda: f32,
+    /// Weight (the integral of the delta).
+    pub weight: f32,
 }
 
 impl Emission {
+    /// The emission of `s` with its lines located in the sorted, deduplicated table `lines`
+    /// (which holds every wavelength of `s`'s spikes): O(k log n) for k own lines.
     fn new(s: &Spectrum, lines: &[f32]) -> Emission {
+        let mut own: Vec<Line> = Vec::with_capacity(s.spikes().len());
+        for spike in s.spikes() {
+            let Ok(i) = lines.binary_search_by(|l| l.total_cmp(&spike.lambda)) else {
+                continue;
+            };
+            // Exact equality as `Spectrum::spike_at` matched (a NaN wavelength matches
+            // nothing).
+            if lines[i] != spike.lambda {
+                continue;
+            }
+            own.push(Line {
+                index: i as u32,
+                lambda: spike.lambda,
+                weight: spike.weight,
+            });
+        }
+        // Stable: of two spikes at one wavelength the first wins, as `spike_at` finds it.
+        own.sort_by_key(|l| l.index);
+        own.dedup_by_key(|l| l.index);
         Emission {
             smooth: s.smooth,
-            lines: lines.iter().map(|&l| s.spike_at(l)).collect(),
+            lines: own,
         }
+    }
+
+    /// The weight of line `index` of `FrameScene::lines`, or zero.
+    #[inline]
+    pub fn line(&self, index: u32) -> f32 {
+        self.lines
+            .binary_search_by_key(&index, |l| l.index)
+            .map_or(0.0, |k| self.lines[k].weight)
     }
 }
 
@@ -312,6 +355,21 @@ fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, 
 
 /// Builds the frame scene from the posed world.
 pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
+    extract_cancellable(world, background, aspect, &crate::tracer::NEVER)
+        .expect("a flag that is never raised does not cancel")
+}
+
+/// [`extract`], abandoned (`None`) once `stop` is non-zero: polled between lights and
+/// between gems, so tens of thousands of them do not delay a signal. The BVH build of one
+/// huge mesh cannot be polled (obvhs has no hook), nor can a single mesh's transform; those
+/// are bounded by the mesh size the validation allows.
+pub fn extract_cancellable(
+    world: &World,
+    background: &Spectrum,
+    aspect: f32,
+    stop: &AtomicUsize,
+) -> Option<FrameScene> {
+    let cancelled = || stop.load(Ordering::Relaxed) != 0;
     let mut tris: Vec<Triangle> = Vec::new();
     let mut prims: Vec<Prim> = Vec::new();
     let mut surfaces: Vec<Surface> = Vec::new();
@@ -355,6 +413,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     let mut lights = Vec::new();
     let mut has_smooth_emission = !background.smooth.is_zero();
     for (t, l) in &lights_in {
+        if cancelled() {
+            return None;
+        }
         let surface = surfaces.len() as u32;
         surfaces.push(Surface::Emitter {
             light: lights.len() as u32,
@@ -393,6 +454,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
 
     let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
     for (t, g) in &gems {
+        if cancelled() {
+            return None;
+        }
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {
@@ -413,6 +477,9 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
     }
 
+    if cancelled() {
+        return None;
+    }
     let start = std::time::Instant::now();
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
@@ -442,7 +509,7 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
     let right = forward.cross(cam.up).normalize();
     let up = right.cross(forward);
 
-    FrameScene {
+    Some(FrameScene {
         bvh,
         tris: rt,
         prims,
@@ -464,5 +531,5 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
                 .unwrap_or(cam.position.distance(cam.target)),
         },
         bvh_seconds,
-    }
+    })
 }

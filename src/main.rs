@@ -197,8 +197,8 @@ fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
 }
 
 /// Installs SIGINT and SIGTERM handlers: the first signal asks the run to stop (it
-/// finishes the tile in hand, removes its temporary file and exits 130 or 143); a second
-/// one exits at once.
+/// abandons the frame in hand within a second, removes its temporary file and exits 130 or
+/// 143); a second one exits at once.
 fn stop_flag() -> Arc<AtomicUsize> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = Arc::new(AtomicUsize::new(0));
@@ -251,7 +251,11 @@ fn render(args: RenderArgs) -> ExitCode {
     };
     match run(&mut scene, &frames, &opts) {
         Ok(_) => ExitCode::SUCCESS,
-        Err(e) => fail(e.exit_code(), e),
+        // Timestamped like every line of the render before it, for farm logs.
+        Err(e) => {
+            eprintln!("{}", gemfire::progress::stamped(&format!("gemfire: {e}")));
+            ExitCode::from(e.exit_code())
+        }
     }
 }
 

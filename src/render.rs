@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -19,14 +19,15 @@ use crate::colour::xyz_to_srgb_matrix;
 use crate::film::{
     frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, write_synced, Film,
 };
-use crate::frame_scene::{extract, FrameScene};
+use crate::frame_scene::{extract_cancellable, FrameScene};
 use crate::preview::write_preview;
+use crate::progress::{self, stamped, FrameProgress};
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
 use crate::stats::{mrays, totals, upsert_record, Derived};
 use crate::stats::{Counters, FrameRecord};
-use crate::tracer::{Scratch, Tracer};
+use crate::tracer::{Scratch, Tracer, NEVER};
 
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
@@ -71,18 +72,22 @@ impl RenderError {
 /// Callbacks of a frame render: progress after each tile, and whether to stop.
 #[derive(Clone, Copy)]
 pub struct Hooks<'a> {
-    /// Called after each tile.
-    pub on_tile: &'a (dyn Fn() + Sync),
-    /// Polled before each tile; once it returns true the remaining tiles are skipped.
-    pub cancelled: &'a (dyn Fn() -> bool + Sync),
+    /// Called after each tile with its counters (for progress and the live ray rate).
+    pub on_tile: &'a (dyn Fn(&Counters) + Sync),
+    /// The stop flag: non-zero (a signal number) once the frame must be abandoned. It must
+    /// only go from zero to non-zero. An atomic rather than a callback because the tracer
+    /// polls it per ray, where a relaxed load is free and a dynamic call is not; polled
+    /// between lights and gems of the build, per tile, per sample and inside the tracer, it
+    /// stops a frame well within a second whatever the settings.
+    pub stop: &'a AtomicUsize,
 }
 
 impl Hooks<'static> {
     /// No progress, never cancelled.
     pub fn none() -> Hooks<'static> {
         Hooks {
-            on_tile: &|| {},
-            cancelled: &|| false,
+            on_tile: &|_| {},
+            stop: &NEVER,
         }
     }
 }
@@ -95,7 +100,8 @@ struct TileOut {
     n: Counters,
 }
 
-/// Renders one frame scene into a film, or `None` if cancelled part-way.
+/// Renders one frame scene into a film, or `None` if cancelled part-way (never a partial
+/// film: a sample the tracer cut short is caught by the check after it).
 pub fn render_frame(
     fs: &FrameScene,
     settings: &TracerSettings,
@@ -104,7 +110,7 @@ pub fn render_frame(
     height: u32,
     hooks: Hooks,
 ) -> Option<(Film, Counters)> {
-    let tracer = Tracer::new(fs, settings);
+    let tracer = Tracer::cancellable(fs, settings, hooks.stop);
     let to_rgb = xyz_to_srgb_matrix();
     let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE))
         .flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
@@ -113,7 +119,7 @@ pub fn render_frame(
     let results: Vec<TileOut> = tiles
         .par_iter()
         .map_init(Scratch::default, |scratch, &(x0, y0)| {
-            if (hooks.cancelled)() {
+            if tracer.cancelled() {
                 return None;
             }
             let (x1, y1) = ((x0 + TILE).min(width), (y0 + TILE).min(height));
@@ -143,17 +149,27 @@ pub fn render_frame(
                             &sampler,
                         );
                         let v = tracer.trace(o, d, &mut sampler, scratch, &mut n);
+                        if tracer.cancelled() {
+                            return None;
+                        }
                         xyz += v.xyz;
                         hits += v.hit as u32;
                         split_count += v.splits;
                     }
-                    let rgb = to_rgb * (xyz / spp as f32);
+                    // Finite samples can still overflow when summed over many samples or
+                    // turned into RGB: such a pixel is zeroed and counted, so no non-finite
+                    // value ever reaches the film. A finite pixel is computed as before.
+                    let mut rgb = to_rgb * (xyz / spp as f32);
+                    if !xyz.is_finite() || !rgb.is_finite() {
+                        n.nan_samples += 1;
+                        rgb = Vec3::ZERO;
+                    }
                     rgba.push([rgb.x, rgb.y, rgb.z, hits as f32 / spp as f32]);
                     splits.push(split_count as f32 / spp as f32);
                     rays.push((n.rays - rays_before) as f32 / spp as f32);
                 }
             }
-            (hooks.on_tile)();
+            (hooks.on_tile)(&n);
             Some(TileOut {
                 rgba,
                 splits,
@@ -192,7 +208,12 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
     run_systems(&mut scene.world, frame as f32);
-    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
+    let fs = extract_cancellable(
+        &scene.world,
+        &scene.background,
+        w as f32 / h as f32,
+        hooks.stop,
+    )?;
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
@@ -267,7 +288,9 @@ pub fn plan(scene: &Scene, frames: &[u32], overwrite: bool) -> Vec<(u32, bool)> 
         .collect()
 }
 
-/// Removes temporary files of the selected frames that dead processes left behind.
+/// Removes temporary files that dead processes left behind: those of the selected frames
+/// and the statistics file's (an update killed between its write and its rename). The
+/// statistics `.lock` file is kept: it is empty and every run reuses it.
 fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
     let dir = Path::new(&scene.spec.output.dir);
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -275,14 +298,9 @@ fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
     };
     let finals: Vec<String> = frames
         .iter()
-        .filter_map(|&f| {
-            Some(
-                frame_path(scene, f)
-                    .file_name()?
-                    .to_string_lossy()
-                    .into_owned(),
-            )
-        })
+        .map(|&f| frame_path(scene, f))
+        .chain(std::iter::once(stats_path(scene)))
+        .filter_map(|p| Some(p.file_name()?.to_string_lossy().into_owned()))
         .collect();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
@@ -291,8 +309,11 @@ fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
         }
         if is_stale_temp(&e.path()) && std::fs::remove_file(e.path()).is_ok() {
             eprintln!(
-                "removed {} (left by an interrupted run)",
-                e.path().display()
+                "{}",
+                stamped(&format!(
+                    "removed {} (left by an interrupted run)",
+                    e.path().display()
+                ))
             );
         }
     }
@@ -312,8 +333,9 @@ fn check_output_dir(dir: &Path) -> Result<(), RenderError> {
 }
 
 /// Renders `frames` of `scene`: one EXR per frame and one statistics record per frame.
-/// Frames with a complete EXR are skipped unless `overwrite`; a stop signal ends the run
-/// between tiles, removes its temporary file and returns [`RenderError::Interrupted`].
+/// Frames with a complete EXR are skipped unless `overwrite`; a stop signal abandons the
+/// frame in hand (within a second), removes its temporary file and returns
+/// [`RenderError::Interrupted`].
 pub fn run(
     scene: &mut Scene,
     frames: &[u32],
@@ -349,8 +371,11 @@ pub fn run(
     for &(f, render) in &plan {
         if !render {
             eprintln!(
-                "skip frame {f}: {} is complete",
-                frame_path(scene, f).display()
+                "{}",
+                stamped(&format!(
+                    "skip frame {f}: {} is complete",
+                    frame_path(scene, f).display()
+                ))
             );
             summary.skipped.push(f);
         }
@@ -375,21 +400,62 @@ pub fn run(
     ));
     overall.set_prefix(scene.spec.name.clone());
     let frame_bar = multi.add(ProgressBar::new(tiles));
-    frame_bar.set_style(style("{prefix:>10} [{bar:30}] {pos}/{len} tiles"));
+    // The message carries the frame's Mrays/s, updated per tile; indicatif's ETA follows
+    // the tiles from the first one on, and the steady tick keeps both moving between tiles.
+    frame_bar.set_style(style(
+        "{prefix:>10} [{bar:30}] {pos}/{len} tiles, {msg}, ETA {eta}",
+    ));
+    if terminal {
+        frame_bar.enable_steady_tick(Duration::from_millis(500));
+    }
+    let every = progress::interval();
+    // Plain lines carry a timestamp; on a terminal they go above the bars.
+    let say = |line: String| {
+        let line = stamped(&line);
+        if terminal {
+            multi.println(line).ok();
+        } else {
+            eprintln!("{line}");
+        }
+    };
 
     let stats = stats_path(scene);
     for (i, &frame) in todo.iter().enumerate() {
         interrupted()?;
         frame_bar.reset();
         frame_bar.set_prefix(format!("frame {frame}"));
+        frame_bar.set_message("0.00 Mrays/s");
+        let live = FrameProgress::new(frame, tiles);
         let fb = frame_bar.clone();
-        let on_tile = move || fb.inc(1);
-        let cancelled = || stop_signal() != 0;
+        let on_tile = |n: &Counters| {
+            live.tile_done(n.rays);
+            fb.set_message(format!("{:.2} Mrays/s", live.mrays_per_s()));
+            fb.inc(1);
+        };
         let hooks = Hooks {
             on_tile: &on_tile,
-            cancelled: &cancelled,
+            stop: opts.stop.as_deref().unwrap_or(&NEVER),
         };
-        let Some((film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
+        if !terminal {
+            say(format!(
+                "start frame {frame} ({}/{}): {tiles} tiles",
+                i + 1,
+                todo.len()
+            ));
+        }
+        // Off a terminal a ticker prints progress lines while the frame renders; dropping
+        // the sender at the end of the scope stops it.
+        let rendered = std::thread::scope(|sc| {
+            let (tx, rx) = std::sync::mpsc::channel::<()>();
+            if !terminal {
+                let live = &live;
+                sc.spawn(move || live.tick(every, rx));
+            }
+            let r = pool.install(|| render_one(scene, frame, hooks));
+            drop(tx);
+            r
+        });
+        let Some((film, record)) = rendered else {
             // Only a stop signal cuts a frame short.
             return Err(RenderError::Interrupted(stop_signal().max(1) as i32));
         };
@@ -425,7 +491,7 @@ pub fn run(
                 .map_err(|source| RenderError::Io { path: png, source })?;
         }
         overall.inc(1);
-        let line = format!(
+        say(format!(
             "frame {frame} ({}/{}): {:.2} s, {:.2} Mrays/s, {} splits -> {}",
             i + 1,
             todo.len(),
@@ -433,12 +499,7 @@ pub fn run(
             record.mrays_per_s,
             record.counters.splits,
             path.display()
-        );
-        if terminal {
-            multi.println(line).ok();
-        } else {
-            eprintln!("{line}");
-        }
+        ));
         summary.records.push(record);
         summary.written.push(path);
     }
@@ -477,7 +538,7 @@ pub fn summary_table(records: &[FrameRecord]) -> String {
         t.tir,
         "cut (depth / weight)",
         format!("{} / {}", t.cut_depth, t.cut_weight),
-        "NaN samples",
+        "non-finite samples (zeroed)",
         t.nan_samples,
     )
 }

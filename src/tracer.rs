@@ -22,8 +22,15 @@
 //! each monochromatic contribution. No allocation happens per ray: the stacks live in a
 //! per-thread [`Scratch`], and the mono rays of one split sit next to each other on their
 //! stack, ready to be traced as a wavelength bundle.
+//!
+//! **Cancellation.** A stop flag is polled with a relaxed atomic load (a plain load on
+//! x86-64 and aarch64) per popped ray, per light of a diffuse hit, per shadow sample and per
+//! stratum of a split, so no setting (sample counts, thousands of lights, deep trees) keeps
+//! a signal waiting. A sample cut short returns garbage; the frame loop sees the flag after
+//! the sample and drops the whole frame, so a frame that completes never saw a cut.
 
 use std::f32::consts::PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -122,21 +129,43 @@ struct Walk<'w> {
     jitter: f32,
 }
 
+/// A stop flag that is never raised.
+pub static NEVER: AtomicUsize = AtomicUsize::new(0);
+
 /// Traces camera samples through one frame scene.
 pub struct Tracer<'a> {
     scene: &'a FrameScene,
     settings: &'a TracerSettings,
     band: f32,
+    stop: &'a AtomicUsize,
 }
 
 impl<'a> Tracer<'a> {
-    /// A tracer for `scene` with `settings`.
+    /// A tracer for `scene` with `settings`, never cancelled.
     pub fn new(scene: &'a FrameScene, settings: &'a TracerSettings) -> Tracer<'a> {
+        Tracer::cancellable(scene, settings, &NEVER)
+    }
+
+    /// A tracer that abandons the sample in hand once `stop` is non-zero. `stop` must only
+    /// ever go from zero to non-zero (a signal number), so that a caller that finds it zero
+    /// after a sample knows the sample ran to the end.
+    pub fn cancellable(
+        scene: &'a FrameScene,
+        settings: &'a TracerSettings,
+        stop: &'a AtomicUsize,
+    ) -> Tracer<'a> {
         Tracer {
             scene,
             settings,
             band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
+            stop,
         }
+    }
+
+    /// Whether the render is being stopped: one relaxed load, cheap enough per ray.
+    #[inline(always)]
+    pub fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) != 0
     }
 
     /// The camera ray through image position (`x`, `y`) in pixels, top-left origin.
@@ -200,11 +229,17 @@ impl<'a> Tracer<'a> {
             true,
         );
         while let Some(r) = w.scratch.white.pop() {
+            if self.cancelled() {
+                break;
+            }
             self.white_ray(r, &mut w, false);
         }
         if !w.scratch.mono.is_empty() {
             let mono_start = Instant::now();
             while let Some(r) = w.scratch.mono.pop() {
+                if self.cancelled() {
+                    break;
+                }
                 self.mono_ray(r, &mut w);
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
@@ -222,7 +257,7 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         w.n.rays += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
+            w.out.xyz += white_emission(&s.background, &r.throughput);
             return;
         };
         w.out.hit |= camera;
@@ -233,11 +268,7 @@ impl<'a> Tracer<'a> {
         match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
-                    w.out.xyz += white_emission(
-                        &s.lights[*light as usize].emission,
-                        &r.throughput,
-                        &s.lines,
-                    );
+                    w.out.xyz += white_emission(&s.lights[*light as usize].emission, &r.throughput);
                 }
             }
             Surface::Mirror { reflectance } => {
@@ -257,9 +288,12 @@ impl<'a> Tracer<'a> {
             Surface::Diffuse { albedo } => {
                 let tp = r.throughput.mul(albedo);
                 for (j, e) in s.lights.iter().enumerate() {
+                    if self.cancelled() {
+                        break;
+                    }
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
-                        w.out.xyz += g * white_emission(&e.emission, &tp, &s.lines);
+                        w.out.xyz += g * white_emission(&e.emission, &tp);
                     }
                 }
             }
@@ -376,11 +410,17 @@ impl<'a> Tracer<'a> {
         };
         if s.has_smooth_emission {
             for k in 0..self.settings.wavelengths {
+                if self.cancelled() {
+                    break;
+                }
                 let lambda = STRATA_NM.0 + (k as f32 + w.jitter) * self.band;
                 spawn(lambda, Mono::Band(self.band), w);
             }
         }
         for (i, &l) in s.lines.iter().enumerate() {
+            if self.cancelled() {
+                break;
+            }
             spawn(l, Mono::Line(i as u32), w);
         }
     }
@@ -431,7 +471,7 @@ impl<'a> Tracer<'a> {
     fn mono_emission(&self, e: &Emission, r: &MonoRay) -> f32 {
         match r.kind {
             Mono::Band(b) => b * e.smooth.eval(r.lambda),
-            Mono::Line(i) => e.lines[i as usize],
+            Mono::Line(i) => e.line(i),
         }
     }
 
@@ -467,6 +507,9 @@ impl<'a> Tracer<'a> {
                 let weight = r.throughput * albedo.eval(r.lambda);
                 let mut sum = 0.0;
                 for (j, e) in s.lights.iter().enumerate() {
+                    if self.cancelled() {
+                        break;
+                    }
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
                         sum += g * self.mono_emission(&e.emission, &r);
@@ -524,6 +567,9 @@ impl<'a> Tracer<'a> {
         let o = p + ns * eps;
         let mut g = 0.0;
         for k in 0..m {
+            if self.cancelled() {
+                break;
+            }
             let u = (k as f32 + w.sampler.next_light()) / m as f32;
             let (q, nl) = e.sample(u, w.sampler.next_light(), w.sampler.next_light());
             let to = q - o;
@@ -612,13 +658,13 @@ struct SplitAt {
 }
 
 /// XYZ of a white ray's throughput times an emission: the smooth product integrated, plus
-/// each line weighted by the throughput at its wavelength (Eq. 7).
+/// each of the emission's own lines weighted by the throughput at its wavelength (Eq. 7).
 #[inline]
-fn white_emission(e: &Emission, tp: &Smooth, lines: &[f32]) -> Vec3 {
+fn white_emission(e: &Emission, tp: &Smooth) -> Vec3 {
     let mut v = xyz_smooth_product(tp, &e.smooth);
-    for (w, &l) in e.lines.iter().zip(lines) {
-        if *w > 0.0 {
-            v += (*w * tp.eval(l)) * cmf(l);
+    for l in &e.lines {
+        if l.weight > 0.0 {
+            v += (l.weight * tp.eval(l.lambda)) * cmf(l.lambda);
         }
     }
     v

@@ -14,3 +14,4 @@ mod render;
 mod sequences;
 mod shapes;
 mod spectrum;
+mod trust;
