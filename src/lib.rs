@@ -18,6 +18,8 @@ pub mod animation;
 pub mod asc;
 pub mod colour;
 pub mod components;
+pub mod crystals;
+pub mod cuts;
 pub mod data;
 pub mod dispersion;
 pub mod film;

@@ -14,6 +14,8 @@ use glam::{DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::{crystals, cuts};
+
 /// A triangle mesh: positions, triangles (counter-clockwise seen from outside) and the facet
 /// each triangle belongs to.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -139,6 +141,36 @@ pub enum Shape {
         /// Path to the `.asc` file.
         path: String,
     },
+    /// An emerald cut ([`crate::cuts`]).
+    Emerald(#[serde(default)] cuts::Emerald),
+    /// A baguette.
+    Baguette(#[serde(default)] cuts::Baguette),
+    /// An oval brilliant.
+    Oval(#[serde(default)] cuts::Oval),
+    /// A pear brilliant.
+    Pear(#[serde(default)] cuts::Pear),
+    /// A marquise brilliant.
+    Marquise(#[serde(default)] cuts::Marquise),
+    /// A cushion brilliant.
+    Cushion(#[serde(default)] cuts::Cushion),
+    /// A princess.
+    Princess(#[serde(default)] cuts::Princess),
+    /// A heart brilliant (not convex).
+    Heart(#[serde(default)] cuts::Heart),
+    /// A tetrahedron with its corners cut off ([`crate::crystals`]).
+    TruncatedTetrahedron(#[serde(default)] crystals::TruncatedTetrahedron),
+    /// A cube with its corners cut off.
+    TruncatedCube(#[serde(default)] crystals::TruncatedCube),
+    /// An octahedron with its corners cut off.
+    TruncatedOctahedron(#[serde(default)] crystals::TruncatedOctahedron),
+    /// A regular icosahedron.
+    Icosahedron(#[serde(default)] crystals::Icosahedron),
+    /// A hexagonal prism.
+    HexPrism(#[serde(default)] crystals::HexPrism),
+    /// A pyramid on an octagon.
+    OctagonalPyramid(#[serde(default)] crystals::OctagonalPyramid),
+    /// A quartz crystal: hexagonal prism with rhombohedral terminations.
+    QuartzCrystal(#[serde(default)] crystals::QuartzCrystal),
 }
 
 fn one() -> f32 {
@@ -369,7 +401,12 @@ fn triangulate(faces: &[(u32, Vec<DVec3>)]) -> Mesh {
     mesh
 }
 
-fn check(field: &'static str, value: f32, ok: bool, why: &'static str) -> Result<(), ShapeError> {
+pub(crate) fn check(
+    field: &'static str,
+    value: f32,
+    ok: bool,
+    why: &'static str,
+) -> Result<(), ShapeError> {
     if ok && value.is_finite() {
         Ok(())
     } else {
@@ -378,7 +415,7 @@ fn check(field: &'static str, value: f32, ok: bool, why: &'static str) -> Result
 }
 
 /// A length: positive and within the bounds of [`crate::limits`].
-fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
+pub(crate) fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
     use crate::limits::{MAX_COORDINATE, MIN_LENGTH};
     check(field, v, v > 0.0, "must be positive")?;
     check(
@@ -479,6 +516,21 @@ pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
             out
         }
         Shape::Brilliant(b) => brilliant_planes(b)?,
+        Shape::Emerald(c) => cuts::step_planes(&c.step())?,
+        Shape::Baguette(c) => cuts::step_planes(&c.step())?,
+        Shape::Oval(c) => cuts::fancy_planes(cuts::Outline::Oval, &c.fancy())?,
+        Shape::Pear(c) => cuts::fancy_planes(cuts::Outline::Pear, &c.fancy())?,
+        Shape::Marquise(c) => cuts::fancy_planes(cuts::Outline::Marquise, &c.fancy())?,
+        Shape::Cushion(c) => cuts::fancy_planes(cuts::Outline::Cushion, &c.fancy())?,
+        Shape::Princess(c) => cuts::fancy_planes(cuts::Outline::Princess, &c.fancy())?,
+        Shape::Heart(c) => return cuts::heart_mesh(&c.fancy()),
+        Shape::TruncatedTetrahedron(c) => c.planes()?,
+        Shape::TruncatedCube(c) => c.planes()?,
+        Shape::TruncatedOctahedron(c) => c.planes()?,
+        Shape::Icosahedron(c) => c.planes()?,
+        Shape::HexPrism(c) => c.planes()?,
+        Shape::OctagonalPyramid(c) => c.planes()?,
+        Shape::QuartzCrystal(c) => c.planes()?,
         Shape::Obj { .. } | Shape::Asc { .. } => return Err(ShapeError::Unbounded),
     };
     convex_from_planes(&planes)

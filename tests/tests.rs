@@ -7,6 +7,7 @@ mod asc;
 mod colour;
 mod dispersion;
 mod farm;
+mod forms;
 mod hostile;
 mod optics;
 mod output;

@@ -1,0 +1,537 @@
+//! The cut library: the fancy shapes gem cutters sell besides the round brilliant.
+//!
+//! Two families, built the way the cuts are designed:
+//!
+//! - **Brilliant-faceted outlines** (`Oval`, `Pear`, `Marquise`, `Cushion`, `Princess`): the
+//!   round brilliant's tiers (table, 8 stars, 8 bezels, 16 upper girdles, 8 pavilion mains,
+//!   16 lower girdles, a faceted girdle) laid on a convex outline instead of a circle. Each
+//!   facet at azimuth φ passes through the outline's support line h(φ) = max over the
+//!   outline of p·(cos φ, sin φ) at the girdle's edge, at the same angle the round brilliant
+//!   uses, so on a circle of diameter 1 the construction is exactly `Brilliant`.
+//! - **Step cuts** (`Emerald`, `Baguette`): rows of facets parallel to a polygonal outline
+//!   (a rectangle, with cut corners for the emerald), each row at its own angle, insets
+//!   equal on every side so the rows stay parallel; the pavilion's last row runs on until
+//!   the sides meet in a keel.
+//!
+//! All of these are convex, built as intersections of half-spaces, with their facet planes
+//! kept for the tracer. `Heart` is not convex (the cleft between its lobes), so it is built
+//! as a mesh directly — a crown of triangles from a girdle outline to a planar table, a
+//! pavilion fanning to a culet — closed and outward-facing, and left to the BVH. Every cut
+//! is scaled so its length (along x) is 1, y up, table up.
+
+use std::f64::consts::PI;
+
+use glam::{DVec2, DVec3, Vec3};
+use serde::{Deserialize, Serialize};
+
+use crate::shapes::{check, Mesh, Plane, ShapeError};
+
+/// Proportions of a brilliant-faceted fancy cut (oval, pear, marquise, cushion, princess,
+/// heart).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fancy {
+    /// Length over width (≥ 1); the length lies along x and is 1.
+    pub ratio: f32,
+    /// Table width as a fraction of the stone's width.
+    pub table: f32,
+    /// Crown (bezel) angle, degrees.
+    pub crown_deg: f32,
+    /// Pavilion main angle, degrees.
+    pub pavilion_deg: f32,
+    /// Girdle thickness as a fraction of the width.
+    pub girdle: f32,
+}
+
+/// Proportions of a step cut (emerald, baguette).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// Length over width (≥ 1); the length lies along x and is 1.
+    pub ratio: f32,
+    /// The cut corners' legs as a fraction of the width (0: square corners).
+    pub corner: f32,
+    /// Table width as a fraction of the stone's width.
+    pub table: f32,
+    /// Crown rows from the girdle inward, degrees.
+    pub crown_deg: Vec<f32>,
+    /// Pavilion rows from the girdle downward, degrees; the last runs to the keel.
+    pub pavilion_deg: Vec<f32>,
+    /// Girdle thickness as a fraction of the width.
+    pub girdle: f32,
+}
+
+/// A sequence-file struct per fancy cut, each with that cut's usual proportions as the
+/// defaults of its fields.
+macro_rules! fancy_cut {
+    ($(#[$doc:meta])* $name:ident, $ratio:expr, $table:expr, $crown:expr, $pav:expr) => {
+        $(#[$doc])*
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct $name {
+            /// Length over width (≥ 1); the length lies along x and is 1.
+            pub ratio: f32,
+            /// Table width as a fraction of the width.
+            pub table: f32,
+            /// Crown (bezel) angle, degrees.
+            pub crown_deg: f32,
+            /// Pavilion main angle, degrees.
+            pub pavilion_deg: f32,
+            /// Girdle thickness as a fraction of the width.
+            pub girdle: f32,
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                $name {
+                    ratio: $ratio,
+                    table: $table,
+                    crown_deg: $crown,
+                    pavilion_deg: $pav,
+                    girdle: 0.03,
+                }
+            }
+        }
+
+        impl $name {
+            /// The proportions.
+            pub fn fancy(&self) -> Fancy {
+                Fancy {
+                    ratio: self.ratio,
+                    table: self.table,
+                    crown_deg: self.crown_deg,
+                    pavilion_deg: self.pavilion_deg,
+                    girdle: self.girdle,
+                }
+            }
+        }
+    };
+}
+
+fancy_cut!(
+    /// An oval brilliant, 1.4 : 1.
+    Oval, 1.4, 0.56, 34.0, 41.0
+);
+fancy_cut!(
+    /// A pear brilliant (round end toward −x, point toward +x), 1.6 : 1.
+    Pear, 1.6, 0.55, 34.0, 41.0
+);
+fancy_cut!(
+    /// A marquise brilliant (points toward ±x), 2 : 1.
+    Marquise, 2.0, 0.55, 34.0, 41.0
+);
+fancy_cut!(
+    /// A cushion brilliant (a rounded square), 1 : 1.
+    Cushion, 1.0, 0.58, 35.0, 41.0
+);
+fancy_cut!(
+    /// A princess (a square brilliant with sharp corners), 1 : 1.
+    Princess, 1.0, 0.7, 35.0, 42.0
+);
+fancy_cut!(
+    /// A heart brilliant (point toward +x, cleft toward −x), 1 : 1. Not convex.
+    Heart, 1.0, 0.56, 34.0, 41.0
+);
+
+/// A sequence-file struct per step cut, with its usual proportions as defaults.
+macro_rules! step_cut {
+    ($(#[$doc:meta])* $name:ident, $ratio:expr, $corner:expr, $table:expr, $crown:expr, $pav:expr) => {
+        $(#[$doc])*
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct $name {
+            /// Length over width (≥ 1); the length lies along x and is 1.
+            pub ratio: f32,
+            /// The cut corners' legs as a fraction of the width (0: square corners).
+            pub corner: f32,
+            /// Table width as a fraction of the width.
+            pub table: f32,
+            /// Crown rows from the girdle inward, degrees.
+            pub crown_deg: Vec<f32>,
+            /// Pavilion rows from the girdle down, degrees; the last runs to the keel.
+            pub pavilion_deg: Vec<f32>,
+            /// Girdle thickness as a fraction of the width.
+            pub girdle: f32,
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                $name {
+                    ratio: $ratio,
+                    corner: $corner,
+                    table: $table,
+                    crown_deg: $crown.to_vec(),
+                    pavilion_deg: $pav.to_vec(),
+                    girdle: 0.02,
+                }
+            }
+        }
+
+        impl $name {
+            /// The proportions.
+            pub fn step(&self) -> Step {
+                Step {
+                    ratio: self.ratio,
+                    corner: self.corner,
+                    table: self.table,
+                    crown_deg: self.crown_deg.clone(),
+                    pavilion_deg: self.pavilion_deg.clone(),
+                    girdle: self.girdle,
+                }
+            }
+        }
+    };
+}
+
+step_cut!(
+    /// An emerald cut: a step cut with cut corners, 1.4 : 1, three rows on each side.
+    Emerald, 1.4, 0.15, 0.6, [50.0, 40.0, 30.0], [60.0, 50.0, 42.0]
+);
+step_cut!(
+    /// A baguette: a long step-cut rectangle with square corners, 2.5 : 1.
+    Baguette, 2.5, 0.0, 0.65, [40.0], [55.0, 43.0]
+);
+
+/// A cut of the library.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outline {
+    /// An ellipse.
+    Oval,
+    /// A round end and a point.
+    Pear,
+    /// Two arcs meeting in points at both ends.
+    Marquise,
+    /// A rounded square (superellipse of exponent 3).
+    Cushion,
+    /// A square with sharp corners.
+    Princess,
+}
+
+/// Points of the outline, length 1 along x, width 1/ratio along z (in the girdle plane,
+/// as (x, z)).
+fn outline_points(o: Outline, ratio: f64) -> Vec<DVec2> {
+    const N: usize = 2048;
+    let (a, b) = (0.5, 0.5 / ratio);
+    let arc = |centre: DVec2, r: f64, from: f64, to: f64| -> Vec<DVec2> {
+        (0..=N)
+            .map(|k| {
+                let t = from + (to - from) * k as f64 / N as f64;
+                centre + r * DVec2::new(t.cos(), t.sin())
+            })
+            .collect()
+    };
+    match o {
+        Outline::Oval => (0..N)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / N as f64;
+                DVec2::new(a * t.cos(), b * t.sin())
+            })
+            .collect(),
+        Outline::Marquise => {
+            // Two circles through both tips (±a, 0) and (0, ±b).
+            let r = (a * a + b * b) / (2.0 * b);
+            let half = (a / r).asin();
+            let mut p = arc(DVec2::new(0.0, b - r), r, PI / 2.0 - half, PI / 2.0 + half);
+            p.extend(arc(
+                DVec2::new(0.0, r - b),
+                r,
+                -PI / 2.0 - half,
+                -PI / 2.0 + half,
+            ));
+            p
+        }
+        Outline::Pear => {
+            // A round end of radius b centred at (−a + b, 0), and arcs from its top and
+            // bottom (where their tangents are horizontal) to the point at (a, 0).
+            let c = -a + b;
+            let mut p = arc(DVec2::new(c, 0.0), b, PI / 2.0, 3.0 * PI / 2.0);
+            let r = ((a - c).powi(2) + b * b) / (2.0 * b);
+            let reach = ((a - c) / r).asin();
+            p.extend(arc(DVec2::new(c, b - r), r, PI / 2.0 - reach, PI / 2.0));
+            p.extend(arc(DVec2::new(c, r - b), r, -PI / 2.0, -PI / 2.0 + reach));
+            p
+        }
+        Outline::Cushion => (0..N)
+            .map(|k| {
+                let t = 2.0 * PI * k as f64 / N as f64;
+                let (c, s) = (t.cos(), t.sin());
+                let e = 2.0 / 3.0;
+                DVec2::new(
+                    a * c.signum() * c.abs().powf(e),
+                    b * s.signum() * s.abs().powf(e),
+                )
+            })
+            .collect(),
+        Outline::Princess => vec![
+            DVec2::new(a, b),
+            DVec2::new(-a, b),
+            DVec2::new(-a, -b),
+            DVec2::new(a, -b),
+        ],
+    }
+}
+
+/// The support function of a point set: how far the outline reaches along azimuth φ.
+fn support(points: &[DVec2], phi: f64) -> f64 {
+    let u = DVec2::new(phi.cos(), phi.sin());
+    points.iter().map(|p| p.dot(u)).fold(f64::MIN, f64::max)
+}
+
+fn angle(field: &'static str, v: f32) -> Result<f64, ShapeError> {
+    check(field, v, v > 5.0 && v < 80.0, "5° < angle < 80°")?;
+    Ok((v as f64).to_radians())
+}
+
+fn common(ratio: f32, table: f32, girdle: f32) -> Result<(f64, f64, f64), ShapeError> {
+    check(
+        "ratio",
+        ratio,
+        (1.0..=4.0).contains(&ratio),
+        "1 ≤ ratio ≤ 4",
+    )?;
+    check(
+        "table",
+        table,
+        table > 0.2 && table < 0.9,
+        "0.2 < table < 0.9",
+    )?;
+    check(
+        "girdle",
+        girdle,
+        (0.0..0.2).contains(&girdle),
+        "0 ≤ girdle < 0.2",
+    )?;
+    Ok((ratio as f64, table as f64, girdle as f64))
+}
+
+fn tilted(phi: f64, tilt: f64, up: f64) -> DVec3 {
+    DVec3::new(
+        tilt.sin() * phi.cos(),
+        up * tilt.cos(),
+        tilt.sin() * phi.sin(),
+    )
+}
+
+/// The brilliant's tiers on a convex outline.
+pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
+    let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
+    let crown = angle("crown_deg", f.crown_deg)?;
+    let pav = angle("pavilion_deg", f.pavilion_deg)?;
+    // The minor tiers keep the round brilliant's angles relative to the mains.
+    let (star, ug, lg) = (crown * 22.0 / 34.5, crown * 42.0 / 34.5, pav * 42.0 / 40.75);
+    let pts = outline_points(o, ratio);
+    let h = |phi: f64| support(&pts, phi);
+    let width = 1.0 / ratio;
+    let g = girdle * width / 2.0;
+    let hmin = width / 2.0;
+    let y_table = g + hmin * (1.0 - table) * crown.tan();
+    let plane = |n: DVec3, reach: f64, y: f64, facet: u32| Plane {
+        n: n.normalize(),
+        d: (n.normalize() * DVec3::new(1.0, 0.0, 1.0)).length() * reach + n.normalize().y * y,
+        facet,
+    };
+    let mut p = vec![Plane {
+        n: DVec3::Y,
+        d: y_table,
+        facet: 0,
+    }];
+    let eighth = PI / 4.0;
+    for k in 0..8 {
+        let phi = k as f64 * eighth;
+        let mid = phi + eighth / 2.0;
+        let k = k as u32;
+        p.push(plane(
+            tilted(mid, star, 1.0),
+            table * h(mid) * (eighth / 2.0).cos() * 0.999,
+            y_table,
+            1 + k,
+        ));
+        p.push(plane(tilted(phi, crown, 1.0), h(phi), g, 9 + k));
+        p.push(plane(tilted(phi, pav, -1.0), h(phi), -g, 33 + k));
+        for (s, side) in [(-1.0, 0), (1.0, 1)] {
+            let psi = mid + s * eighth / 4.0;
+            p.push(plane(tilted(psi, ug, 1.0), h(psi), g, 17 + 2 * k + side));
+            p.push(plane(tilted(psi, lg, -1.0), h(psi), -g, 41 + 2 * k + side));
+        }
+    }
+    // The girdle: 64 facets on curved outlines; on the princess only its four sides (a
+    // plane through a sharp corner would cut nothing).
+    let girdles: Vec<f64> = match o {
+        Outline::Princess => (0..4).map(|k| k as f64 * PI / 2.0).collect(),
+        _ => (0..64).map(|k| k as f64 * PI / 32.0).collect(),
+    };
+    for (k, phi) in girdles.into_iter().enumerate() {
+        p.push(Plane {
+            n: DVec3::new(phi.cos(), 0.0, phi.sin()),
+            d: h(phi),
+            facet: 100 + k as u32,
+        });
+    }
+    Ok(p)
+}
+
+/// The rows of a step cut.
+pub(crate) fn step_planes(s: &Step) -> Result<Vec<Plane>, ShapeError> {
+    let (ratio, table, girdle) = common(s.ratio, s.table, s.girdle)?;
+    check(
+        "corner",
+        s.corner,
+        (0.0..0.45).contains(&s.corner),
+        "0 ≤ corner < 0.45",
+    )?;
+    if s.crown_deg.is_empty() || s.crown_deg.len() > 8 {
+        return Err(ShapeError::Parameter {
+            field: "crown_deg",
+            value: s.crown_deg.len() as f32,
+            why: "needs 1 to 8 rows",
+        });
+    }
+    if s.pavilion_deg.is_empty() || s.pavilion_deg.len() > 8 {
+        return Err(ShapeError::Parameter {
+            field: "pavilion_deg",
+            value: s.pavilion_deg.len() as f32,
+            why: "needs 1 to 8 rows",
+        });
+    }
+    let crown: Vec<f64> = s
+        .crown_deg
+        .iter()
+        .map(|&a| angle("crown_deg", a))
+        .collect::<Result<_, _>>()?;
+    let pav: Vec<f64> = s
+        .pavilion_deg
+        .iter()
+        .map(|&a| angle("pavilion_deg", a))
+        .collect::<Result<_, _>>()?;
+    let (a, b) = (0.5, 0.5 / ratio);
+    let leg = s.corner as f64 * 2.0 * b;
+    // The outline's sides: outward azimuth and distance from the centre.
+    let mut sides = vec![(0.0, a), (PI / 2.0, b), (PI, a), (3.0 * PI / 2.0, b)];
+    if leg > 0.0 {
+        // A corner cut at 45° through (a − leg, b) and (a, b − leg).
+        let d = (a + b - leg) / 2f64.sqrt();
+        for k in 0..4 {
+            sides.push((PI / 4.0 + k as f64 * PI / 2.0, d));
+        }
+    }
+    let g = girdle * b;
+    let mut p = Vec::new();
+    let mut facet = 0u32;
+    let mut push = |n: DVec3, d: f64, p: &mut Vec<Plane>| {
+        p.push(Plane { n, d, facet });
+        facet += 1;
+    };
+    for &(phi, dist) in &sides {
+        push(DVec3::new(phi.cos(), 0.0, phi.sin()), dist, &mut p);
+    }
+    // Crown rows share the inset from the girdle to the table's edge equally.
+    let inset = (b - table * b) / crown.len() as f64;
+    let mut y = g;
+    for (row, &t) in crown.iter().enumerate() {
+        for &(phi, dist) in &sides {
+            let n = tilted(phi, t, 1.0);
+            let reach = dist - row as f64 * inset;
+            push(n, t.sin() * reach + t.cos() * y, &mut p);
+        }
+        y += inset * t.tan();
+    }
+    push(DVec3::Y, y, &mut p);
+    // Pavilion rows: all but the last take an equal share of the half-width; the last runs
+    // on to the keel.
+    let share = b / (pav.len() as f64 + 1.0);
+    let mut y = -g;
+    for (row, &t) in pav.iter().enumerate() {
+        for &(phi, dist) in &sides {
+            let n = tilted(phi, t, -1.0);
+            let reach = dist - row as f64 * share;
+            push(n, t.sin() * reach - t.cos() * y, &mut p);
+        }
+        y -= share * t.tan();
+    }
+    Ok(p)
+}
+
+/// The heart: a non-convex outline (two lobes and a point along +x), so a mesh, not planes.
+pub fn heart_mesh(f: &Fancy) -> Result<Mesh, ShapeError> {
+    let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
+    let crown = angle("crown_deg", f.crown_deg)?;
+    let pav = angle("pavilion_deg", f.pavilion_deg)?;
+    // The classic heart curve, point toward +x, cleft toward −x.
+    const N: usize = 96;
+    let raw: Vec<DVec2> = (0..N)
+        .map(|k| {
+            let t = 2.0 * PI * k as f64 / N as f64;
+            let x =
+                13.0 * t.cos() - 5.0 * (2.0 * t).cos() - 2.0 * (3.0 * t).cos() - (4.0 * t).cos();
+            let z = 16.0 * t.sin().powi(3);
+            DVec2::new(-x, z)
+        })
+        .collect();
+    let (lo, hi) = raw.iter().fold(
+        (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let mid = (lo + hi) / 2.0;
+    let len = hi.x - lo.x;
+    let wid = hi.y - lo.y;
+    // Length 1 along x, width 1/ratio.
+    let outline: Vec<DVec2> = raw
+        .iter()
+        .map(|p| DVec2::new((p.x - mid.x) / len, (p.y - mid.y) / wid / ratio))
+        .collect();
+    // The table and culet sit over a point from which the whole outline is visible (the
+    // outline is star-shaped about it), so every fan below is non-overlapping.
+    let centre = DVec2::new(0.05, 0.0);
+    let width = 1.0 / ratio;
+    let g = girdle * width / 2.0;
+    let y_table = g + width / 2.0 * (1.0 - table) * crown.tan();
+    let y_culet = -g - width / 2.0 * pav.tan();
+    let mut m = Mesh::default();
+    let v = |m: &mut Mesh, p: DVec2, y: f64| -> u32 {
+        m.positions
+            .push(Vec3::new(p.x as f32, y as f32, p.y as f32));
+        (m.positions.len() - 1) as u32
+    };
+    let top: Vec<u32> = outline.iter().map(|&p| v(&mut m, p, g)).collect();
+    let bottom: Vec<u32> = outline.iter().map(|&p| v(&mut m, p, -g)).collect();
+    let tab: Vec<u32> = outline
+        .iter()
+        .map(|&p| v(&mut m, centre + (p - centre) * table, y_table))
+        .collect();
+    let table_centre = v(&mut m, centre, y_table);
+    let culet = v(&mut m, centre, y_culet);
+    let mut facet = 0u32;
+    let mut tri = |m: &mut Mesh, t: [u32; 3]| {
+        m.triangles.push(t);
+        m.facets.push(facet);
+        facet += 1;
+    };
+    for i in 0..N {
+        let j = (i + 1) % N;
+        // Girdle band, crown band, table fan, pavilion fan; the outline runs
+        // counter-clockwise seen from +y... these windings are fixed below if not.
+        if g > 0.0 {
+            tri(&mut m, [bottom[i], top[i], top[j]]);
+            tri(&mut m, [bottom[i], top[j], bottom[j]]);
+        }
+        tri(&mut m, [top[i], tab[i], tab[j]]);
+        tri(&mut m, [top[i], tab[j], top[j]]);
+        tri(&mut m, [tab[i], table_centre, tab[j]]);
+        tri(&mut m, [bottom[j], culet, bottom[i]]);
+    }
+    if g == 0.0 {
+        // Without a girdle band the top and bottom rings coincide: weld them.
+        for t in &mut m.triangles {
+            for k in t.iter_mut() {
+                if let Some(i) = bottom.iter().position(|b| b == k) {
+                    *k = top[i];
+                }
+            }
+        }
+    }
+    // The outline's winding decides the orientation: make the triangles face outward.
+    if m.volume() < 0.0 {
+        for t in &mut m.triangles {
+            t.swap(1, 2);
+        }
+    }
+    Ok(m)
+}

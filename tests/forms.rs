@@ -1,0 +1,206 @@
+//! The cut library and the crystal forms: every shape is closed, faces outward, is convex
+//! where it claims to be (its hull planes bound the mesh and each carries a face), has
+//! Euler characteristic 2, and the crystals have their analytic volumes and vertex and face
+//! counts.
+
+use std::collections::{HashMap, HashSet};
+
+use gemfire::shapes::{gem_mesh, Mesh, Shape};
+
+/// (vertices where ≥ 3 facets meet, edges between facets, facets, Euler characteristic).
+fn topology(m: &Mesh) -> (usize, usize, usize, i64) {
+    let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
+    for (i, t) in m.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let e = (t[k], t[(k + 1) % 3]);
+            assert!(
+                directed.insert(e, i).is_none(),
+                "edge {e:?} used twice one way"
+            );
+        }
+    }
+    let mut edges = HashSet::new();
+    let mut facets_at: HashMap<u32, HashSet<u32>> = HashMap::new();
+    for (&(a, b), &i) in &directed {
+        let j = *directed
+            .get(&(b, a))
+            .unwrap_or_else(|| panic!("edge ({a}, {b}) has no twin: the mesh is open"));
+        let (fi, fj) = (m.facets[i], m.facets[j]);
+        facets_at.entry(a).or_default().insert(fi);
+        if fi != fj {
+            edges.insert((a.min(b), a.max(b)));
+            facets_at.entry(a).or_default().insert(fj);
+        }
+    }
+    let boundary = facets_at.values().filter(|f| f.len() >= 2).count();
+    let corners = facets_at.values().filter(|f| f.len() >= 3).count();
+    let f = m.facet_count();
+    (
+        corners,
+        edges.len(),
+        f,
+        boundary as i64 - edges.len() as i64 + f as i64,
+    )
+}
+
+/// The mesh lies inside every hull plane and every plane carries a face.
+fn check_convex(name: &str, m: &Mesh) {
+    assert_eq!(
+        m.planes.len(),
+        m.facet_count(),
+        "{name}: one plane per facet"
+    );
+    for (n, d) in &m.planes {
+        let mut on = 0;
+        for p in &m.positions {
+            let s = n.dot(*p) - d;
+            assert!(
+                s <= 1e-5,
+                "{name}: vertex {p} outside plane {n}·x = {d} by {s}"
+            );
+            on += (s.abs() <= 1e-5) as usize;
+        }
+        assert!(on >= 3, "{name}: plane {n}·x = {d} carries no face");
+    }
+}
+
+fn shape(ron: &str) -> Shape {
+    let text = format!(
+        "(name: \"t\", camera: (position: (0.0, 0.0, 3.0)), \
+         gems: [(shape: {ron}, material: Mirror())])"
+    );
+    gemfire::sequence::parse(&text, "<test>")
+        .unwrap_or_else(|e| panic!("{e}"))
+        .gems
+        .remove(0)
+        .shape
+}
+
+#[test]
+fn crystal_forms_have_their_analytic_volumes_and_counts() {
+    let s2 = 2f64.sqrt();
+    let phi = (1.0 + 5f64.sqrt()) / 2.0;
+    let r = 0.5f64;
+    // (shape, volume, vertices, faces)
+    let tet_edge = 4.0 * r / 6f64.sqrt();
+    let cube_edge = 2.0 * r / 3f64.sqrt();
+    let oct_edge = r * s2;
+    let ico_edge = 4.0 * r / (10.0 + 2.0 * 5f64.sqrt()).sqrt();
+    let ct = 1.0 - 1.0 / s2;
+    let quartz = {
+        let (r, l, rho) = (0.25f64, 1.0f64, 51.8f64.to_radians());
+        let hex = 1.5 * 3f64.sqrt() * r * r;
+        let apothem = r * (std::f64::consts::PI / 6.0).cos();
+        hex * l + 2.0 * hex * apothem * rho.tan() / 3.0
+    };
+    let cases: Vec<(&str, f64, usize, usize)> = vec![
+        (
+            "TruncatedTetrahedron()",
+            tet_edge.powi(3) / (6.0 * s2) * (1.0 - 4.0 / 27.0),
+            12,
+            8,
+        ),
+        (
+            "TruncatedTetrahedron(truncation: 0.2)",
+            tet_edge.powi(3) / (6.0 * s2) * (1.0 - 4.0 * 0.008),
+            12,
+            8,
+        ),
+        (
+            "TruncatedCube()",
+            cube_edge.powi(3) * (1.0 - 4.0 * ct.powi(3) / 3.0),
+            24,
+            14,
+        ),
+        (
+            "TruncatedOctahedron()",
+            s2 / 3.0 * oct_edge.powi(3) * (1.0 - 3.0 / 27.0),
+            24,
+            14,
+        ),
+        (
+            "Icosahedron()",
+            5.0 / 12.0 * (3.0 + 5f64.sqrt()) * ico_edge.powi(3),
+            12,
+            20,
+        ),
+        ("HexPrism()", 1.5 * 3f64.sqrt() * 0.25, 12, 8),
+        ("OctagonalPyramid()", 2.0 * s2 / 3.0 * 0.25, 9, 9),
+        ("QuartzCrystal()", quartz, 14, 18),
+    ];
+    let _ = phi;
+    for (ron, volume, v, f) in cases {
+        let m = gem_mesh(&shape(ron)).unwrap_or_else(|e| panic!("{ron}: {e}"));
+        let got = m.volume() as f64;
+        assert!(
+            (got - volume).abs() <= 1e-5 * volume.max(1.0),
+            "{ron}: volume {got} vs {volume}"
+        );
+        let (corners, _e, faces, euler) = topology(&m);
+        assert_eq!((corners, faces), (v, f), "{ron}: vertices and faces");
+        assert_eq!(euler, 2, "{ron}: Euler characteristic");
+        check_convex(ron, &m);
+    }
+}
+
+#[test]
+fn every_cut_is_closed_outward_and_convex_where_claimed() {
+    for (ron, convex, min_facets) in [
+        ("Emerald()", true, 8 + 24 + 1 + 16),
+        ("Emerald(corner: 0.0)", true, 4 + 12 + 1 + 8),
+        ("Baguette()", true, 4 + 4 + 1 + 4),
+        ("Oval()", true, 57),
+        ("Pear()", true, 57),
+        ("Marquise()", true, 57),
+        ("Cushion()", true, 57),
+        ("Princess()", true, 21),
+        ("Heart()", false, 96 * 5),
+        ("Oval(ratio: 1.0)", true, 57),
+    ] {
+        let m = gem_mesh(&shape(ron)).unwrap_or_else(|e| panic!("{ron}: {e}"));
+        assert!(m.volume() > 0.0, "{ron}: faces outward");
+        let (_, _, faces, euler) = topology(&m);
+        assert_eq!(euler, 2, "{ron}: Euler characteristic");
+        assert!(faces >= min_facets, "{ron}: {faces} facets");
+        if convex {
+            check_convex(ron, &m);
+        } else {
+            assert!(m.planes.is_empty(), "{ron}: not convex, so no hull");
+        }
+        // Length 1 along x.
+        let (lo, hi) = m
+            .positions
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+                (lo.min(p.x), hi.max(p.x))
+            });
+        assert!((hi - lo - 1.0).abs() < 2e-3, "{ron}: length {}", hi - lo);
+    }
+}
+
+#[test]
+fn a_round_oval_is_the_round_brilliant_on_a_64_facet_girdle() {
+    // On a circle the fancy construction reduces to the built-in brilliant's tiers.
+    let oval = gem_mesh(&shape(
+        "Oval(ratio: 1.0, table: 0.56, crown_deg: 34.5, pavilion_deg: 40.75)",
+    ))
+    .unwrap();
+    let brilliant = gem_mesh(&shape("Brilliant(girdle_facets: 64)")).unwrap();
+    let rel = (oval.volume() - brilliant.volume()).abs() / brilliant.volume();
+    assert!(rel < 2e-3, "volume differs by {rel}");
+}
+
+#[test]
+fn bad_cut_parameters_are_refused() {
+    for ron in [
+        "Oval(ratio: 0.5)",
+        "Emerald(crown_deg: [])",
+        "Emerald(corner: 0.6)",
+        "Princess(table: 1.5)",
+        "TruncatedCube(truncation: 0.7)",
+        "QuartzCrystal(termination_deg: 90.0)",
+        "HexPrism(radius: -1.0)",
+    ] {
+        assert!(gem_mesh(&shape(ron)).is_err(), "{ron} accepted");
+    }
+}
