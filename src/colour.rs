@@ -141,3 +141,28 @@ pub fn chromaticity(v: Vec3) -> (f32, f32) {
     }
     (v.x / s, v.y / s)
 }
+
+/// Maps a linear sRGB colour into the gamut (no negative component) by desaturating it
+/// toward its own luminance: along the line to the white point (R = G = B = Y, which has
+/// the same luminance), just far enough that every component is ≥ 0. Luminance Y is kept
+/// exactly (it is linear and equal at both ends of the line), hue is kept, and colours
+/// already in gamut are untouched. A colour with Y ≤ 0 (no light, or noise) becomes black.
+pub fn clamp_to_gamut(rgb: Vec3) -> Vec3 {
+    let to_xyz = xyz_to_srgb_matrix().inverse();
+    let lum = to_xyz.row(1).dot(rgb);
+    if rgb.min_element() >= 0.0 {
+        return rgb;
+    }
+    if lum.is_nan() || lum <= 0.0 {
+        return Vec3::ZERO;
+    }
+    let grey = Vec3::splat(lum);
+    // Largest t in [0, 1] with grey + t·(rgb − grey) ≥ 0 in every component.
+    let t = rgb
+        .to_array()
+        .iter()
+        .filter(|&&c| c < 0.0)
+        .map(|&c| lum / (lum - c))
+        .fold(1.0f32, f32::min);
+    (grey + t * (rgb - grey)).max(Vec3::ZERO)
+}

@@ -1,4 +1,5 @@
-//! The film: per-pixel linear sRGB, alpha and split counts, and its OpenEXR file.
+//! The film: per-pixel linear sRGB, alpha, depth, object id and cost channels, and its
+//! OpenEXR file with the attributes that say what made it.
 //!
 //! A frame is written after its render completes (the exr crate is kept single-threaded so
 //! it does not start its own pool beside rayon's), to a temporary file in the output
@@ -6,12 +7,32 @@
 //! holds a complete file.
 
 use std::fs::File;
-use std::io::{Cursor, Write};
+use std::io::{BufReader, Cursor, Write};
 use std::path::{Path, PathBuf};
 
+use exr::meta::attribute::AttributeValue;
 use exr::prelude::*;
 
 use crate::colour::SRGB_CHROMATICITIES;
+use crate::input::{open_regular, InputError, MAX_EXR_BYTES};
+use crate::provenance::{fps_rational, software, Provenance};
+
+/// Channel names of the cost channels: a `gemfire` layer, the way compositors group
+/// extra channels (`layer.channel`).
+pub const SPLITS_CHANNEL: &str = "gemfire.splits";
+/// See [`SPLITS_CHANNEL`].
+pub const RAYS_CHANNEL: &str = "gemfire.rays";
+
+/// Why a frame could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// Not a regular file, too large, or not readable.
+    #[error("{0}")]
+    Input(#[from] InputError),
+    /// Not a valid EXR file (or truncated).
+    #[error("not a readable EXR frame: {0}")]
+    Exr(#[from] exr::error::Error),
+}
 
 /// A rendered frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,6 +47,14 @@ pub struct Film {
     pub splits: Vec<f32>,
     /// Ray casts per camera sample in each pixel (every kind): the price of the pixel.
     pub rays: Vec<f32>,
+    /// Camera distance of the first hit, averaged over the pixel's samples that hit; 0
+    /// where no sample hit (never a non-finite value).
+    pub depth: Vec<f32>,
+    /// Object id: 1 + the surface index (lights in file order, then gems in file order) of
+    /// the object most of the pixel's samples hit first, 0 for background.
+    pub id: Vec<f32>,
+    /// What made the frame, written into the header; read back when present.
+    pub provenance: Option<Provenance>,
 }
 
 impl Film {
@@ -38,11 +67,15 @@ impl Film {
             rgba: vec![[0.0; 4]; n],
             splits: vec![0.0; n],
             rays: vec![0.0; n],
+            depth: vec![0.0; n],
+            id: vec![0.0; n],
+            provenance: None,
         }
     }
 
     /// Encodes the film as an OpenEXR file in memory: channels A, B, G, R (linear sRGB,
-    /// sRGB chromaticities), `splits` and `rays`, 32-bit float, ZIP compression.
+    /// sRGB chromaticities), Z, `id`, `gemfire.splits` and `gemfire.rays`, 32-bit float,
+    /// ZIP compression; with the provenance attributes when the film has them.
     pub fn encode_exr(&self) -> std::result::Result<Vec<u8>, exr::error::Error> {
         let chan = |name: &str, k: usize| {
             AnyChannel::new(
@@ -55,12 +88,41 @@ impl Film {
             chan("G", 1),
             chan("B", 2),
             chan("A", 3),
-            AnyChannel::new("splits", FlatSamples::F32(self.splits.clone())),
-            AnyChannel::new("rays", FlatSamples::F32(self.rays.clone())),
+            AnyChannel::new("Z", FlatSamples::F32(self.depth.clone())),
+            AnyChannel::new("id", FlatSamples::F32(self.id.clone())),
+            AnyChannel::new(SPLITS_CHANNEL, FlatSamples::F32(self.splits.clone())),
+            AnyChannel::new(RAYS_CHANNEL, FlatSamples::F32(self.rays.clone())),
         ]));
+        let mut attrs = LayerAttributes {
+            software_name: Some(text(&software())),
+            ..LayerAttributes::default()
+        };
+        if let Some(p) = &self.provenance {
+            attrs.frames_per_second = Some(fps_rational(p.fps));
+            let mut put = |k: &str, v: AttributeValue| {
+                attrs.other.insert(text(k), v);
+            };
+            put("gemfire.sequence", AttributeValue::Text(text(&p.sequence)));
+            put("gemfire.frame", int(p.frame));
+            put(
+                "gemfire.settingsHash",
+                AttributeValue::Text(text(&p.settings_hash)),
+            );
+            put("gemfire.spp", int(p.spp));
+            put("gemfire.wavelengths", int(p.wavelengths));
+            put(
+                "gemfire.wavelengthMode",
+                AttributeValue::Text(text(&p.wavelength_mode)),
+            );
+            put(
+                "gemfire.seed",
+                AttributeValue::Text(text(&p.seed.to_string())),
+            );
+            put("gemfire.version", AttributeValue::Text(text(&p.version)));
+        }
         let layer = Layer::new(
             (self.width as usize, self.height as usize),
-            LayerAttributes::default(),
+            attrs,
             Encoding::SMALL_LOSSLESS,
             channels,
         );
@@ -77,12 +139,15 @@ impl Film {
             .write()
             .non_parallel()
             .to_buffered(Cursor::new(&mut buf))?;
+        sort_custom_attributes(&mut buf);
         Ok(buf)
     }
 
     /// Reads a file written by [`Film::encode_exr`] (or any EXR with R, G, B and optionally
-    /// A, `splits` and `rays`).
-    pub fn read_exr(path: &Path) -> std::result::Result<Film, exr::error::Error> {
+    /// A, Z, `id` and the cost channels, under their current names or the older `splits`
+    /// and `rays`). Only a regular file under [`MAX_EXR_BYTES`] is opened.
+    pub fn read_exr(path: &Path) -> std::result::Result<Film, ReadError> {
+        let file = open_regular(path, MAX_EXR_BYTES, "EXR frame")?;
         let image = read()
             .no_deep_data()
             .largest_resolution_level()
@@ -90,8 +155,9 @@ impl Film {
             .first_valid_layer()
             .all_attributes()
             .non_parallel()
-            .from_file(path)?;
+            .from_buffered(BufReader::new(file))?;
         let layer = image.layer_data;
+        let provenance = provenance_of(&layer.attributes);
         let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
         let mut film = Film::new(w, h);
         for ch in &layer.channel_data.list {
@@ -104,13 +170,122 @@ impl Film {
                         p[k] = v;
                     }
                 }
-                "splits" => film.splits = values,
-                "rays" => film.rays = values,
+                SPLITS_CHANNEL | "splits" => film.splits = values,
+                RAYS_CHANNEL | "rays" => film.rays = values,
+                "Z" => film.depth = values,
+                "id" => film.id = values,
                 _ => {}
             }
         }
+        film.provenance = provenance;
         Ok(film)
     }
+}
+
+/// Puts the `gemfire.*` header attributes in name order, so that rendering a frame again
+/// gives the same bytes. The exr crate keeps custom attributes in a `HashMap` and writes
+/// them in its (per-process random) order, after every standard attribute. They are
+/// reordered in place: the header keeps its size, so the offset table after it stays
+/// valid. A header that does not parse as expected is left alone.
+fn sort_custom_attributes(buf: &mut [u8]) {
+    // Magic and version, then `name\0 type\0 size:i32 value` until an empty name.
+    let mut at = 8;
+    let mut attrs: Vec<(usize, usize, Vec<u8>)> = Vec::new();
+    let cstr = |from: usize| -> Option<usize> {
+        buf.get(from..)?
+            .iter()
+            .position(|&b| b == 0)
+            .map(|n| from + n)
+    };
+    loop {
+        let Some(name_end) = cstr(at) else { return };
+        if name_end == at {
+            break;
+        }
+        let Some(type_end) = cstr(name_end + 1) else {
+            return;
+        };
+        let Some(size) = buf
+            .get(type_end + 1..type_end + 5)
+            .and_then(|b| <[u8; 4]>::try_from(b).ok())
+            .map(u32::from_le_bytes)
+        else {
+            return;
+        };
+        let end = type_end + 5 + size as usize;
+        if end > buf.len() {
+            return;
+        }
+        attrs.push((at, end, buf[at..name_end].to_vec()));
+        at = end;
+    }
+    let ours: Vec<&(usize, usize, Vec<u8>)> = attrs
+        .iter()
+        .filter(|a| a.2.starts_with(b"gemfire."))
+        .collect();
+    let (Some(first), Some(last)) = (ours.first(), ours.last()) else {
+        return;
+    };
+    let (start, end) = (first.0, last.1);
+    // Only a contiguous run (how the crate writes them) is reordered.
+    if attrs
+        .iter()
+        .any(|a| a.0 >= start && a.1 <= end && !a.2.starts_with(b"gemfire."))
+    {
+        return;
+    }
+    let mut sorted = ours.clone();
+    sorted.sort_by(|a, b| a.2.cmp(&b.2));
+    let bytes: Vec<u8> = sorted.iter().flat_map(|a| buf[a.0..a.1].to_vec()).collect();
+    buf[start..end].copy_from_slice(&bytes);
+}
+
+/// An EXR text; characters outside Latin-1 (which EXR text cannot hold) become `?`.
+fn text(s: &str) -> Text {
+    let latin1: String = s
+        .chars()
+        .map(|c| if (c as u32) < 256 { c } else { '?' })
+        .collect();
+    Text::new_or_none(latin1).unwrap_or_default()
+}
+
+/// An unsigned number as an EXR int, or as decimal text if it does not fit.
+fn int(v: u32) -> AttributeValue {
+    match i32::try_from(v) {
+        Ok(i) => AttributeValue::I32(i),
+        Err(_) => AttributeValue::Text(text(&v.to_string())),
+    }
+}
+
+/// The gemfire attributes of a header, if it has all of them (older files have none).
+fn provenance_of(a: &LayerAttributes) -> Option<Provenance> {
+    let get = |k: &str| a.other.get(&Text::new_or_none(k)?);
+    let s = |k: &str| match get(k)? {
+        AttributeValue::Text(t) => Some(t.to_string()),
+        _ => None,
+    };
+    let n = |k: &str| -> Option<u64> {
+        match get(k)? {
+            AttributeValue::I32(i) => u64::try_from(*i).ok(),
+            AttributeValue::Text(t) => t.to_string().parse().ok(),
+            _ => None,
+        }
+    };
+    let fps = a
+        .frames_per_second
+        .filter(|r| r.1 != 0)
+        .map_or(0.0, |(n, d)| n as f32 / d as f32);
+    Some(Provenance {
+        sequence: s("gemfire.sequence")?,
+        frame: u32::try_from(n("gemfire.frame")?).ok()?,
+        fps,
+        settings_hash: s("gemfire.settingsHash")?,
+        spp: u32::try_from(n("gemfire.spp")?).ok()?,
+        wavelengths: u32::try_from(n("gemfire.wavelengths")?).ok()?,
+        wavelength_mode: s("gemfire.wavelengthMode")?,
+        seed: n("gemfire.seed")?,
+        version: s("gemfire.version")?,
+    })
 }
 
 /// This machine's host name (for temporary file names that farm tasks can tell apart).
@@ -166,7 +341,14 @@ pub fn is_stale_temp(path: &Path) -> bool {
 
 /// Whether `path` holds a complete frame of `width` × `height`: it opens and its pixels read.
 pub fn is_complete_frame(path: &Path, width: u32, height: u32) -> bool {
-    Film::read_exr(path).is_ok_and(|f| f.width == width && f.height == height)
+    read_complete_frame(path, width, height).is_some()
+}
+
+/// The frame at `path` if it is complete (its pixels decode) and `width` × `height`.
+pub fn read_complete_frame(path: &Path, width: u32, height: u32) -> Option<Film> {
+    Film::read_exr(path)
+        .ok()
+        .filter(|f| f.width == width && f.height == height)
 }
 
 /// Creates `path` with `bytes` and waits until they are on disk.

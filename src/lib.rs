@@ -28,6 +28,7 @@ pub mod materials_cmd;
 pub mod obj;
 pub mod optics;
 pub mod preview;
+pub mod provenance;
 pub mod render;
 pub mod report;
 pub mod resolve;

@@ -144,6 +144,9 @@ struct RenderArgs {
     /// Output directory.
     #[arg(long)]
     out: Option<String>,
+    /// Map out-of-gamut (negative) linear sRGB pixels into gamut, keeping luminance.
+    #[arg(long)]
+    clamp_gamut: bool,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -242,6 +245,9 @@ fn render(args: RenderArgs) -> ExitCode {
     }
     if let Some(v) = &args.out {
         spec.output.dir = v.clone();
+    }
+    if args.clamp_gamut {
+        spec.output.clamp_gamut = true;
     }
     if args.threads == Some(0) {
         return fail(2, "--threads must be at least 1");

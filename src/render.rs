@@ -17,10 +17,11 @@ use rayon::prelude::*;
 use crate::animation::run_systems;
 use crate::colour::xyz_to_srgb_matrix;
 use crate::film::{
-    frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, write_synced, Film,
+    frame_file_name, is_stale_temp, is_temp_of, read_complete_frame, temp_path, write_synced, Film,
 };
 use crate::frame_scene::{extract, FrameScene};
 use crate::preview::write_preview;
+use crate::provenance::{settings_hash, Provenance};
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
@@ -195,7 +196,13 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    let (mut film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    if scene.spec.output.clamp_gamut {
+        for p in &mut film.rgba {
+            let c = crate::colour::clamp_to_gamut(Vec3::new(p[0], p[1], p[2]));
+            [p[0], p[1], p[2]] = c.to_array();
+        }
+    }
     let seconds = t1.elapsed().as_secs_f64();
     let record = FrameRecord {
         frame,
@@ -255,14 +262,84 @@ pub fn stats_path(scene: &Scene) -> PathBuf {
 
 /// Whether to render (true) or skip each selected frame.
 pub fn plan(scene: &Scene, frames: &[u32], overwrite: bool) -> Vec<(u32, bool)> {
-    let (w, h) = scene.spec.output.resolution;
+    let hash = settings_hash(scene);
     frames
         .iter()
-        .map(|&f| {
-            (
-                f,
-                overwrite || !is_complete_frame(&frame_path(scene, f), w, h),
-            )
+        .map(|&f| (f, overwrite || stale(scene, f, &hash) != Stale::Current))
+        .collect()
+}
+
+/// Whether the file of a frame can be kept, and why not.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stale {
+    /// Complete and made with the current settings: skip it.
+    Current,
+    /// No file yet.
+    Missing,
+    /// Rendered again because `--overwrite` was given.
+    Overwrite,
+    /// The file does not decode (truncated, not an EXR) or has another size.
+    Unreadable,
+    /// The file was written by another sequence (its name).
+    OtherSequence(String),
+    /// The settings changed: what changed (`spp 4 → 16`), `scene` when only the settings
+    /// hash differs, or that the file records no settings (older files).
+    Changed(String),
+}
+
+impl Stale {
+    /// Why the frame is rendered again, for the log and the dry run; `None` when there is
+    /// nothing to say (kept, or not rendered yet).
+    pub fn reason(&self) -> Option<String> {
+        match self {
+            Stale::Current | Stale::Missing => None,
+            Stale::Overwrite => Some("--overwrite".into()),
+            Stale::Unreadable => Some("incomplete or unreadable".into()),
+            Stale::OtherSequence(n) => Some(format!("written by another sequence ({n})")),
+            Stale::Changed(what) => Some(format!("settings changed ({what})")),
+        }
+    }
+}
+
+/// Whether the existing file of `frame` is a complete frame of the current settings
+/// (`hash` is [`settings_hash`] of the scene).
+pub fn stale(scene: &Scene, frame: u32, hash: &str) -> Stale {
+    let path = frame_path(scene, frame);
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Stale::Missing;
+    }
+    let (w, h) = scene.spec.output.resolution;
+    let Some(film) = read_complete_frame(&path, w, h) else {
+        return Stale::Unreadable;
+    };
+    let Some(old) = film.provenance else {
+        return Stale::Changed("no gemfire settings in the file".into());
+    };
+    if old.sequence != scene.spec.name {
+        return Stale::OtherSequence(old.sequence);
+    }
+    if old.frame != frame {
+        return Stale::Changed(format!("written as frame {}", old.frame));
+    }
+    if old.settings_hash != hash {
+        return Stale::Changed(old.changes_to(&Provenance::of(scene, frame, hash)));
+    }
+    Stale::Current
+}
+
+/// [`plan`] with the reason for each frame: a run renders the frames that are not
+/// [`Stale::Current`].
+pub fn plan_reasons(
+    scene: &Scene,
+    frames: &[u32],
+    overwrite: bool,
+    hash: &str,
+) -> Vec<(u32, Stale)> {
+    frames
+        .iter()
+        .map(|&f| match stale(scene, f, hash) {
+            Stale::Current | Stale::Missing if overwrite => (f, Stale::Overwrite),
+            s => (f, s),
         })
         .collect()
 }
@@ -319,12 +396,21 @@ pub fn run(
     frames: &[u32],
     opts: &RunOptions,
 ) -> Result<RunSummary, RenderError> {
-    let plan = plan(scene, frames, opts.overwrite);
+    let hash = settings_hash(scene);
+    let reasons = plan_reasons(scene, frames, opts.overwrite, &hash);
+    let plan: Vec<(u32, bool)> = reasons
+        .iter()
+        .map(|(f, s)| (*f, *s != Stale::Current))
+        .collect();
     let mut summary = RunSummary::default();
     if opts.dry_run {
-        for &(f, render) in &plan {
-            let verb = if render { "render" } else { "skip (complete)" };
-            println!("{verb} frame {f} -> {}", frame_path(scene, f).display());
+        for (f, why) in &reasons {
+            let verb = match (why, why.reason()) {
+                (Stale::Current, _) => "skip (complete)".to_string(),
+                (_, Some(r)) => format!("render ({r})"),
+                (_, None) => "render".to_string(),
+            };
+            println!("{verb} frame {f} -> {}", frame_path(scene, *f).display());
         }
         let n = plan.iter().filter(|p| p.1).count();
         println!("{n} to render, {} to skip", plan.len() - n);
@@ -346,13 +432,15 @@ pub fn run(
         sig => Err(RenderError::Interrupted(sig as i32)),
     };
 
-    for &(f, render) in &plan {
-        if !render {
+    for (f, why) in &reasons {
+        if *why == Stale::Current {
             eprintln!(
                 "skip frame {f}: {} is complete",
-                frame_path(scene, f).display()
+                frame_path(scene, *f).display()
             );
-            summary.skipped.push(f);
+            summary.skipped.push(*f);
+        } else if let (false, Some(r)) = (opts.overwrite, why.reason()) {
+            eprintln!("frame {f}: {r}; rendering it again");
         }
     }
     let todo: Vec<u32> = plan.iter().filter(|p| p.1).map(|p| p.0).collect();
@@ -389,10 +477,11 @@ pub fn run(
             on_tile: &on_tile,
             cancelled: &cancelled,
         };
-        let Some((film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
+        let Some((mut film, record)) = pool.install(|| render_one(scene, frame, hooks)) else {
             // Only a stop signal cuts a frame short.
             return Err(RenderError::Interrupted(stop_signal().max(1) as i32));
         };
+        film.provenance = Some(Provenance::of(scene, frame, &hash));
         let path = frame_path(scene, frame);
         let bytes = film.encode_exr().map_err(|source| RenderError::Exr {
             path: path.clone(),

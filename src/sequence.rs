@@ -64,6 +64,9 @@ pub struct OutputSpec {
     pub pattern: String,
     /// Image width and height in pixels.
     pub resolution: (u32, u32),
+    /// Map each pixel into the sRGB gamut (see `colour::clamp_to_gamut`): spectral colours
+    /// outside it otherwise have negative components.
+    pub clamp_gamut: bool,
 }
 
 impl Default for OutputSpec {
@@ -72,6 +75,7 @@ impl Default for OutputSpec {
             dir: "out".into(),
             pattern: String::new(),
             resolution: (640, 360),
+            clamp_gamut: false,
         }
     }
 }

@@ -67,7 +67,19 @@ fn a_render_writes_frames_stats_and_log_lines() {
         let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
         let h = &meta.headers[0];
         let names: Vec<String> = h.channels.list.iter().map(|c| c.name.to_string()).collect();
-        assert_eq!(names, ["A", "B", "G", "R", "rays", "splits"]);
+        assert_eq!(
+            names,
+            [
+                "A",
+                "B",
+                "G",
+                "R",
+                "Z",
+                "gemfire.rays",
+                "gemfire.splits",
+                "id"
+            ]
+        );
         assert!(
             film.rays.iter().all(|&r| r >= 1.0),
             "every sample casts a camera ray"

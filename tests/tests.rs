@@ -9,6 +9,7 @@ mod farm;
 mod optics;
 mod output;
 mod render;
+mod resume;
 mod sequences;
 mod shapes;
 mod spectrum;
