@@ -93,7 +93,22 @@ struct TileOut {
     rgba: Vec<[f32; 4]>,
     splits: Vec<f32>,
     rays: Vec<f32>,
+    depth: Vec<f32>,
+    id: Vec<f32>,
     n: Counters,
+}
+
+/// The most frequent id (0 = background), the smallest on a tie: deterministic whatever
+/// the sample order. Sorts `ids` in place.
+fn majority(ids: &mut [u32]) -> u32 {
+    ids.sort_unstable();
+    let (mut best, mut best_n) = (0, 0);
+    for run in ids.chunk_by(|a, b| a == b) {
+        if run.len() > best_n {
+            (best, best_n) = (run[0], run.len());
+        }
+    }
+    best
 }
 
 /// Renders one frame scene into a film, or `None` if cancelled part-way.
@@ -121,6 +136,9 @@ pub fn render_frame(
             let mut rgba = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             let mut splits = Vec::with_capacity(rgba.capacity());
             let mut rays = Vec::with_capacity(rgba.capacity());
+            let mut depth = Vec::with_capacity(rgba.capacity());
+            let mut id = Vec::with_capacity(rgba.capacity());
+            let mut ids = Vec::with_capacity(spp as usize);
             let mut n = Counters::default();
             for y in y0..y1 {
                 for x in x0..x1 {
@@ -131,6 +149,8 @@ pub fn render_frame(
                         Sampler::new(settings.seed, frame, pixel, u32::MAX).get(Purpose::Pixel, 0);
                     let mut xyz = Vec3::ZERO;
                     let (mut hits, mut split_count) = (0u32, 0u32);
+                    let mut dist = 0.0f64;
+                    ids.clear();
                     let rays_before = n.rays;
                     for s in 0..spp {
                         let mut sampler = Sampler::new(settings.seed, frame, pixel, s);
@@ -147,11 +167,20 @@ pub fn render_frame(
                         xyz += v.xyz;
                         hits += v.hit as u32;
                         split_count += v.splits;
+                        if v.hit {
+                            dist += v.depth as f64;
+                        }
+                        ids.push(if v.hit { v.surface + 1 } else { 0 });
                     }
                     let rgb = to_rgb * (xyz / spp as f32);
                     rgba.push([rgb.x, rgb.y, rgb.z, hits as f32 / spp as f32]);
                     splits.push(split_count as f32 / spp as f32);
                     rays.push((n.rays - rays_before) as f32 / spp as f32);
+                    // Z: mean distance of the samples that hit; 0 (not infinity: no
+                    // non-finite value is written) where none did.
+                    let z = if hits > 0 { dist / hits as f64 } else { 0.0 } as f32;
+                    depth.push(if z.is_finite() { z } else { 0.0 });
+                    id.push(majority(&mut ids) as f32);
                 }
             }
             (hooks.on_tile)();
@@ -159,6 +188,8 @@ pub fn render_frame(
                 rgba,
                 splits,
                 rays,
+                depth,
+                id,
                 n,
             })
         })
@@ -171,6 +202,8 @@ pub fn render_frame(
             rgba,
             splits,
             rays,
+            depth,
+            id,
             n,
         },
     ) in tiles.iter().zip(results)
@@ -182,6 +215,8 @@ pub fn render_frame(
             film.rgba[k] = p;
             film.splits[k] = s;
             film.rays[k] = r;
+            film.depth[k] = depth[i];
+            film.id[k] = id[i];
         }
         total += n;
     }

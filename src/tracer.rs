@@ -110,6 +110,10 @@ pub struct SampleValue {
     pub splits: u32,
     /// Whether the camera ray hit anything.
     pub hit: bool,
+    /// Distance along the camera ray to its hit (when `hit`).
+    pub depth: f32,
+    /// Surface index of the camera ray's hit (when `hit`): lights, then gems, in file order.
+    pub surface: u32,
 }
 
 /// The state of one camera sample's ray tree.
@@ -225,7 +229,11 @@ impl<'a> Tracer<'a> {
             w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
             return;
         };
-        w.out.hit |= camera;
+        if camera {
+            w.out.hit = true;
+            w.out.depth = t;
+            w.out.surface = surface;
+        }
         let p = r.o + t * r.d;
         let entering = r.d.dot(normal) < 0.0;
         // The normal on the side the ray arrives from.

@@ -4,6 +4,7 @@ mod util;
 
 mod animation;
 mod colour;
+mod compositing;
 mod dispersion;
 mod farm;
 mod optics;
