@@ -1,6 +1,7 @@
 //! The `gemfire` command line: parses flags, runs one subcommand, maps errors to exit codes.
 //!
-//! Exit codes: 0 success, 1 a render or I/O failure, 2 bad usage or input,
+//! Exit codes: 0 success, 1 a render or I/O failure (writing output), 2 bad usage or input
+//! (including a malformed input file: not an EXR, truncated, a directory, a FIFO),
 //! 130 interrupted by SIGINT, 143 interrupted by SIGTERM.
 
 use std::path::{Path, PathBuf};
@@ -44,6 +45,9 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value = "table")]
         format: stats::Format,
+        /// Only this sequence (the NAME of `NAME.stats.jsonl`).
+        #[arg(long, value_name = "NAME")]
+        sequence: Option<String>,
     },
     /// Write a tone-mapped sRGB PNG of an EXR frame.
     Preview {
@@ -56,19 +60,25 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
     },
-    /// Assemble a contact sheet PNG of the EXR frames in a directory, with frame numbers.
+    /// Assemble a contact sheet PNG of the EXR frames of one sequence in a directory, with
+    /// its name and the frame numbers.
     Sheet {
         /// Directory of frames.
         dir: PathBuf,
         /// Output PNG (default: DIR/contact-sheet.png).
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// Frames per row.
-        #[arg(long, default_value_t = 6)]
+        /// Frames per row (1–256).
+        #[arg(long, default_value_t = 6,
+              value_parser = clap::value_parser!(u32).range(*report::COLUMNS_RANGE.start() as i64..=*report::COLUMNS_RANGE.end() as i64))]
         columns: u32,
-        /// Width of each thumbnail in pixels.
-        #[arg(long, default_value_t = 240)]
+        /// Width of each thumbnail in pixels (16–4096).
+        #[arg(long, default_value_t = 240,
+              value_parser = clap::value_parser!(u32).range(*report::THUMB_RANGE.start() as i64..=*report::THUMB_RANGE.end() as i64))]
         thumb: u32,
+        /// The sequence to show when the directory holds frames of several.
+        #[arg(long, value_name = "NAME")]
+        sequence: Option<String>,
         /// Exposure in stops.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
@@ -303,13 +313,24 @@ fn main() -> ExitCode {
                 Err(e) => fail(2, e),
             }
         }
-        Command::Stats { path, format } => match stats::read_records(&path) {
-            Ok(records) => {
-                print!("{}", stats::report(&records, format));
-                ExitCode::SUCCESS
+        Command::Stats {
+            path,
+            format,
+            sequence,
+        } => {
+            // Every failure here is about the input: bad usage or input, exit 2.
+            let read = stats::read_sequences(&path, |w| eprintln!("gemfire: warning: {w}"));
+            match read.and_then(|all| match &sequence {
+                Some(name) => stats::pick_sequence(all, name),
+                None => Ok(all),
+            }) {
+                Ok(seqs) => {
+                    print!("{}", stats::report_sequences(&seqs, format));
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(2, e),
             }
-            Err(e) => fail(1, e),
-        },
+        }
         Command::Preview {
             frame,
             output,
@@ -321,7 +342,8 @@ fn main() -> ExitCode {
                     Ok(()) => ExitCode::SUCCESS,
                     Err(e) => fail(1, format!("{}: {e}", out.display())),
                 },
-                Err(e) => fail(1, format!("{}: {e}", frame.display())),
+                // A frame that does not read is bad input.
+                Err(e) => fail(2, format!("{}: {e}", frame.display())),
             }
         }
         Command::Sheet {
@@ -330,14 +352,15 @@ fn main() -> ExitCode {
             columns,
             thumb,
             exposure,
+            sequence,
         } => {
             let out = output.unwrap_or_else(|| dir.join("contact-sheet.png"));
-            match report::contact_sheet(&dir, &out, columns.max(1), thumb.max(16), exposure) {
-                Ok(n) => {
-                    eprintln!("{} frames -> {}", n, out.display());
+            match report::contact_sheet(&dir, &out, columns, thumb, exposure, sequence.as_deref()) {
+                Ok((name, n)) => {
+                    eprintln!("{name}: {n} frames -> {}", out.display());
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(1, e),
+                Err(e) => fail(e.exit_code(), e),
             }
         }
         Command::Heatmap {
@@ -355,7 +378,7 @@ fn main() -> ExitCode {
                     eprintln!("{name} per sample 0–{max:.2} -> {}", out.display());
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(1, e),
+                Err(e) => fail(e.exit_code(), e),
             }
         }
     }

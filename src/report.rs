@@ -1,11 +1,43 @@
 //! Pictures for people: contact sheets of a run's frames and false-colour maps of where the
-//! splitting cost lands (the `splits` channel), with a small built-in bitmap font for frame
-//! numbers and scale labels.
+//! splitting cost lands (the `gemfire.splits` channel), with a small built-in 5×7 bitmap
+//! font (printable ASCII letters, digits and `._-#/?`) for names, frame numbers and labels.
 
 use std::path::{Path, PathBuf};
 
 use crate::film::Film;
+use crate::input::{open_regular, MAX_EXR_BYTES};
 use crate::preview::{encode_png, tonemap};
+
+/// Why a report could not be made. Bad input (a frame that does not read, a directory
+/// without frames, an ambiguous directory) is exit 2; a failure writing the output, exit 1.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// Bad input or usage; the message names the path and why.
+    #[error("{0}")]
+    Input(String),
+    /// The output could not be written; the message names the path.
+    #[error("{0}")]
+    Output(String),
+}
+
+impl ReportError {
+    /// The process exit code: 2 for bad input, 1 for a failed write.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            ReportError::Input(_) => 2,
+            ReportError::Output(_) => 1,
+        }
+    }
+}
+
+/// Largest canvas a report draws, pixels (about 200 MB of RGB): beyond this the request
+/// is refused rather than allocated.
+pub const MAX_CANVAS_PIXELS: u64 = 64 << 20;
+
+/// Width of a contact sheet thumbnail: the range `sheet --thumb` accepts.
+pub const THUMB_RANGE: std::ops::RangeInclusive<u32> = 16..=4096;
+/// Frames per row: the range `sheet --columns` accepts.
+pub const COLUMNS_RANGE: std::ops::RangeInclusive<u32> = 1..=256;
 
 /// An 8-bit RGB canvas.
 struct Canvas {
@@ -15,29 +47,37 @@ struct Canvas {
 }
 
 impl Canvas {
-    fn new(w: u32, h: u32, bg: [u8; 3]) -> Canvas {
-        Canvas {
+    /// A canvas of `w` × `h`, refused (bad input: the request is too large) beyond
+    /// [`MAX_CANVAS_PIXELS`].
+    fn new(w: u64, h: u64, bg: [u8; 3]) -> Result<Canvas, ReportError> {
+        if w == 0 || h == 0 || w.saturating_mul(h) > MAX_CANVAS_PIXELS {
+            return Err(ReportError::Input(format!(
+                "a {w} × {h} picture is larger than the {MAX_CANVAS_PIXELS} pixels allowed"
+            )));
+        }
+        let (w, h) = (w as u32, h as u32);
+        Ok(Canvas {
             w,
             h,
             px: bg
                 .iter()
                 .copied()
                 .cycle()
-                .take((w * h * 3) as usize)
+                .take(w as usize * h as usize * 3)
                 .collect(),
-        }
+        })
     }
 
     fn set(&mut self, x: u32, y: u32, c: [u8; 3]) {
         if x < self.w && y < self.h {
-            let i = ((y * self.w + x) * 3) as usize;
+            let i = (y as usize * self.w as usize + x as usize) * 3;
             self.px[i..i + 3].copy_from_slice(&c);
         }
     }
 
     fn fill(&mut self, x: u32, y: u32, w: u32, h: u32, c: [u8; 3]) {
-        for yy in y..y + h {
-            for xx in x..x + w {
+        for yy in y..y.saturating_add(h).min(self.h) {
+            for xx in x..x.saturating_add(w).min(self.w) {
                 self.set(xx, yy, c);
             }
         }
@@ -47,34 +87,92 @@ impl Canvas {
     fn text(&mut self, x: u32, y: u32, scale: u32, text: &str, c: [u8; 3]) {
         let mut cx = x;
         for ch in text.chars() {
-            if let Some(rows) = glyph(ch) {
-                for (ry, row) in rows.iter().enumerate() {
-                    for rx in 0..5 {
-                        if row & (0b10000 >> rx) != 0 {
-                            self.fill(cx + rx * scale, y + ry as u32 * scale, scale, scale, c);
-                        }
+            // A character without a glyph is drawn as `?`.
+            let rows = glyph(ch).or(glyph('?')).unwrap_or([0; 7]);
+            for (ry, row) in rows.iter().enumerate() {
+                for rx in 0..5 {
+                    if row & (0b10000 >> rx) != 0 {
+                        self.fill(
+                            cx.saturating_add(rx * scale),
+                            y.saturating_add(ry as u32 * scale),
+                            scale,
+                            scale,
+                            c,
+                        );
                     }
                 }
             }
-            cx += 6 * scale;
+            cx = cx.saturating_add(6 * scale);
         }
     }
 
-    fn write_png(&self, path: &Path) -> Result<(), String> {
-        let png =
-            encode_png(self.w, self.h, &self.px).map_err(|e| format!("{}: {e}", path.display()))?;
-        crate::film::write_atomic(path, &png).map_err(|e| format!("{}: {e}", path.display()))
+    fn write_png(&self, path: &Path) -> Result<(), ReportError> {
+        let out =
+            |e: &dyn std::fmt::Display| ReportError::Output(format!("{}: {e}", path.display()));
+        let png = encode_png(self.w, self.h, &self.px).map_err(|e| out(&e))?;
+        crate::film::write_atomic(path, &png).map_err(|e| out(&e))
     }
 }
 
 /// Width in pixels of `text` at `scale`.
 fn text_width(text: &str, scale: u32) -> u32 {
-    (text.chars().count() as u32 * 6).saturating_sub(1) * scale
+    (text.chars().count() as u32)
+        .saturating_mul(6)
+        .saturating_sub(1)
+        .saturating_mul(scale)
 }
 
-/// 5×7 glyphs for digits and the few characters the labels need.
+/// 5×7 glyphs (rows top to bottom, bit 4 the leftmost column; the classic HD44780 LCD
+/// shapes): digits, both cases of the Latin alphabet and the punctuation of file names.
 fn glyph(c: char) -> Option<[u8; 7]> {
     Some(match c {
+        'A' => [0x0E, 0x11, 0x11, 0x11, 0x1F, 0x11, 0x11],
+        'B' => [0x1E, 0x11, 0x11, 0x1E, 0x11, 0x11, 0x1E],
+        'C' => [0x0E, 0x11, 0x10, 0x10, 0x10, 0x11, 0x0E],
+        'D' => [0x1C, 0x12, 0x11, 0x11, 0x11, 0x12, 0x1C],
+        'E' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x1F],
+        'F' => [0x1F, 0x10, 0x10, 0x1E, 0x10, 0x10, 0x10],
+        'G' => [0x0E, 0x11, 0x10, 0x17, 0x11, 0x11, 0x0F],
+        'H' => [0x11, 0x11, 0x11, 0x1F, 0x11, 0x11, 0x11],
+        'I' => [0x0E, 0x04, 0x04, 0x04, 0x04, 0x04, 0x0E],
+        'J' => [0x07, 0x02, 0x02, 0x02, 0x02, 0x12, 0x0C],
+        'K' => [0x11, 0x12, 0x14, 0x18, 0x14, 0x12, 0x11],
+        'L' => [0x10, 0x10, 0x10, 0x10, 0x10, 0x10, 0x1F],
+        'M' => [0x11, 0x1B, 0x15, 0x15, 0x11, 0x11, 0x11],
+        'N' => [0x11, 0x11, 0x19, 0x15, 0x13, 0x11, 0x11],
+        'O' => [0x0E, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'P' => [0x1E, 0x11, 0x11, 0x1E, 0x10, 0x10, 0x10],
+        'Q' => [0x0E, 0x11, 0x11, 0x11, 0x15, 0x12, 0x0D],
+        'R' => [0x1E, 0x11, 0x11, 0x1E, 0x14, 0x12, 0x11],
+        'S' => [0x0F, 0x10, 0x10, 0x0E, 0x01, 0x01, 0x1E],
+        'T' => [0x1F, 0x04, 0x04, 0x04, 0x04, 0x04, 0x04],
+        'U' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x11, 0x0E],
+        'V' => [0x11, 0x11, 0x11, 0x11, 0x11, 0x0A, 0x04],
+        'W' => [0x11, 0x11, 0x11, 0x15, 0x15, 0x15, 0x0A],
+        'X' => [0x11, 0x11, 0x0A, 0x04, 0x0A, 0x11, 0x11],
+        'Y' => [0x11, 0x11, 0x11, 0x0A, 0x04, 0x04, 0x04],
+        'Z' => [0x1F, 0x01, 0x02, 0x04, 0x08, 0x10, 0x1F],
+        'b' => [0x10, 0x10, 0x16, 0x19, 0x11, 0x11, 0x1E],
+        'c' => [0, 0, 0x0E, 0x10, 0x10, 0x11, 0x0E],
+        'd' => [0x01, 0x01, 0x0D, 0x13, 0x11, 0x11, 0x0F],
+        'e' => [0, 0, 0x0E, 0x11, 0x1F, 0x10, 0x0E],
+        'f' => [0x06, 0x09, 0x08, 0x1C, 0x08, 0x08, 0x08],
+        'g' => [0, 0x0F, 0x11, 0x11, 0x0F, 0x01, 0x0E],
+        'h' => [0x10, 0x10, 0x16, 0x19, 0x11, 0x11, 0x11],
+        'j' => [0x02, 0, 0x06, 0x02, 0x02, 0x12, 0x0C],
+        'k' => [0x10, 0x10, 0x12, 0x14, 0x18, 0x14, 0x12],
+        'm' => [0, 0, 0x1A, 0x15, 0x15, 0x11, 0x11],
+        'n' => [0, 0, 0x16, 0x19, 0x11, 0x11, 0x11],
+        'o' => [0, 0, 0x0E, 0x11, 0x11, 0x11, 0x0E],
+        'q' => [0, 0, 0x0D, 0x13, 0x0F, 0x01, 0x01],
+        'u' => [0, 0, 0x11, 0x11, 0x11, 0x13, 0x0D],
+        'v' => [0, 0, 0x11, 0x11, 0x11, 0x0A, 0x04],
+        'w' => [0, 0, 0x11, 0x11, 0x15, 0x15, 0x0A],
+        'x' => [0, 0, 0x11, 0x0A, 0x04, 0x0A, 0x11],
+        'z' => [0, 0, 0x1F, 0x02, 0x04, 0x08, 0x1F],
+        '_' => [0, 0, 0, 0, 0, 0, 0x1F],
+        '#' => [0x0A, 0x0A, 0x1F, 0x0A, 0x1F, 0x0A, 0x0A],
+        '?' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0, 0x04],
         '0' => [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E],
         '1' => [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E],
         '2' => [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F],
@@ -115,21 +213,25 @@ fn frame_number(name: &str) -> Option<u32> {
 
 /// Box-filters 8-bit RGB pixels down to `tw` × `th`.
 fn downscale(rgb: &[u8], w: u32, h: u32, tw: u32, th: u32) -> Vec<u8> {
+    let (w, h, tw, th) = (w as u64, h as u64, tw as u64, th as u64);
     let mut out = vec![0u8; (tw * th * 3) as usize];
+    if w == 0 || h == 0 || rgb.len() as u64 != w * h * 3 {
+        return out;
+    }
     for ty in 0..th {
         for tx in 0..tw {
             let (x0, x1) = (tx * w / tw, ((tx + 1) * w / tw).max(tx * w / tw + 1).min(w));
             let (y0, y1) = (ty * h / th, ((ty + 1) * h / th).max(ty * h / th + 1).min(h));
-            let mut acc = [0u32; 3];
+            let mut acc = [0u64; 3];
             for y in y0..y1 {
                 for x in x0..x1 {
                     let i = ((y * w + x) * 3) as usize;
                     for k in 0..3 {
-                        acc[k] += rgb[i + k] as u32;
+                        acc[k] += rgb[i + k] as u64;
                     }
                 }
             }
-            let n = (x1 - x0) * (y1 - y0);
+            let n = ((x1 - x0) * (y1 - y0)).max(1);
             let o = ((ty * tw + tx) * 3) as usize;
             for k in 0..3 {
                 out[o + k] = (acc[k] / n) as u8;
@@ -139,17 +241,58 @@ fn downscale(rgb: &[u8], w: u32, h: u32, tw: u32, th: u32) -> Vec<u8> {
     out
 }
 
-/// Assembles every EXR frame in `dir` (sorted by frame number) into one PNG grid with each
-/// frame's number under it. Returns the number of frames.
+/// The sequence a frame file belongs to: its `gemfire.sequence` header attribute, else the
+/// file name before the frame digits (`turntable.0007.exr` → `turntable`). Only the
+/// header is read; a file whose header does not read is bad input.
+pub fn sequence_of(path: &Path) -> Result<String, ReportError> {
+    let bad = |e: &dyn std::fmt::Display| ReportError::Input(format!("{}: {e}", path.display()));
+    let file = open_regular(path, MAX_EXR_BYTES, "EXR frame").map_err(|e| bad(&e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::BufReader::new(file), false)
+        .map_err(|e| bad(&format!("not a readable EXR frame: {e}")))?;
+    let attr = meta.headers.first().and_then(|h| {
+        h.own_attributes
+            .other
+            .get(&exr::meta::attribute::Text::new_or_none(
+                "gemfire.sequence",
+            )?)
+    });
+    if let Some(exr::meta::attribute::AttributeValue::Text(t)) = attr {
+        return Ok(t.to_string());
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(name_prefix(&name))
+}
+
+/// The part of a frame file name before its frame digits, without the separator.
+fn name_prefix(name: &str) -> String {
+    let stem = name.strip_suffix(".exr").unwrap_or(name);
+    let end = stem
+        .rfind(|c: char| c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    stem[..start].trim_end_matches(['.', '_', '-']).to_string()
+}
+
+/// Assembles the EXR frames of one sequence in `dir` (sorted by frame number) into one PNG
+/// grid under a heading with the sequence's name, each frame's number under it. A
+/// directory holding frames of several sequences needs `sequence`. Returns the sequence
+/// name and the number of frames.
 pub fn contact_sheet(
     dir: &Path,
     out: &Path,
     columns: u32,
     thumb_w: u32,
     exposure: f32,
-) -> Result<usize, String> {
+    sequence: Option<&str>,
+) -> Result<(String, usize), ReportError> {
+    let bad = |e: &dyn std::fmt::Display| ReportError::Input(format!("{}: {e}", dir.display()));
     let mut frames: Vec<(u32, PathBuf)> = std::fs::read_dir(dir)
-        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .map_err(|e| bad(&e))?
         .filter_map(|e| {
             let p = e.ok()?.path();
             let name = p.file_name()?.to_string_lossy().into_owned();
@@ -161,34 +304,58 @@ pub fn contact_sheet(
         .collect();
     frames.sort();
     if frames.is_empty() {
-        return Err(format!("{}: no EXR frames", dir.display()));
+        return Err(bad(&"no EXR frames"));
     }
-    let films: Vec<(u32, Film)> = frames
-        .iter()
-        .map(|(n, p)| {
-            Film::read_exr(p)
-                .map(|f| (*n, f))
-                .map_err(|e| format!("{}: {e}", p.display()))
-        })
-        .collect::<Result<_, _>>()?;
-    let (fw, fh) = (films[0].1.width, films[0].1.height);
-    let thumb_h = (thumb_w * fh / fw).max(1);
-    let (pad, label) = (6, 18);
-    let cols = columns.min(films.len() as u32);
-    let rows = (films.len() as u32).div_ceil(cols);
+    let mut by_seq: std::collections::BTreeMap<String, Vec<(u32, PathBuf)>> =
+        std::collections::BTreeMap::new();
+    for (n, p) in frames {
+        by_seq.entry(sequence_of(&p)?).or_default().push((n, p));
+    }
+    let names: Vec<String> = by_seq.keys().cloned().collect();
+    let (name, frames) = match sequence {
+        Some(want) => match by_seq.remove_entry(want) {
+            Some(e) => e,
+            None => {
+                return Err(bad(&format!(
+                    "no frames of sequence {want:?}; sequences: {}",
+                    names.join(", ")
+                )))
+            }
+        },
+        None if by_seq.len() == 1 => by_seq.pop_first().unwrap_or_default(),
+        None => {
+            return Err(bad(&format!(
+                "frames of several sequences ({}): choose one with --sequence NAME",
+                names.join(", ")
+            )))
+        }
+    };
+    let read = |p: &Path| {
+        Film::read_exr(p).map_err(|e| ReportError::Input(format!("{}: {e}", p.display())))
+    };
+    let first = read(&frames[0].1)?;
+    let (fw, fh) = (first.width.max(1) as u64, first.height as u64);
+    let thumb_h = (thumb_w as u64 * fh / fw).max(1);
+    let (pad, label) = (6u64, 18u64);
+    let cols = (columns.max(1) as u64).min(frames.len() as u64);
+    let rows = (frames.len() as u64).div_ceil(cols);
     let mut c = Canvas::new(
-        pad + cols * (thumb_w + pad),
-        pad + rows * (thumb_h + label + pad),
+        pad + cols * (thumb_w as u64 + pad),
+        pad + label + rows * (thumb_h + label + pad),
         [24, 24, 24],
-    );
-    for (i, (n, film)) in films.iter().enumerate() {
-        let (col, row) = (i as u32 % cols, i as u32 / cols);
+    )?;
+    let thumb_h = thumb_h as u32;
+    c.text(pad as u32, pad as u32, 2, &name, [230, 230, 230]);
+    let (pad, label) = (pad as u32, label as u32);
+    for (i, (n, p)) in frames.iter().enumerate() {
+        let film = if i == 0 { first.clone() } else { read(p)? };
+        let (col, row) = (i as u32 % cols as u32, i as u32 / cols as u32);
         let (x0, y0) = (
             pad + col * (thumb_w + pad),
-            pad + row * (thumb_h + label + pad),
+            pad + label + row * (thumb_h + label + pad),
         );
         let small = downscale(
-            &tonemap(film, exposure),
+            &tonemap(&film, exposure),
             film.width,
             film.height,
             thumb_w,
@@ -202,7 +369,7 @@ pub fn contact_sheet(
         }
         let text = n.to_string();
         c.text(
-            x0 + (thumb_w - text_width(&text, 2)) / 2,
+            x0 + thumb_w.saturating_sub(text_width(&text, 2)) / 2,
             y0 + thumb_h + 2,
             2,
             &text,
@@ -210,7 +377,7 @@ pub fn contact_sheet(
         );
     }
     c.write_png(out)?;
-    Ok(films.len())
+    Ok((name, frames.len()))
 }
 
 /// A perceptual dark-to-bright colour ramp (black, purple, red, orange, yellow, white).
@@ -241,14 +408,18 @@ pub enum CostChannel {
 
 /// Writes a cost channel of `frame` as a false-colour PNG with a scale bar labelled from 0
 /// to the frame's maximum (per camera sample). Returns that maximum.
-pub fn heatmap(frame: &Path, out: &Path, channel: CostChannel) -> Result<f32, String> {
-    let film = Film::read_exr(frame).map_err(|e| format!("{}: {e}", frame.display()))?;
+pub fn heatmap(frame: &Path, out: &Path, channel: CostChannel) -> Result<f32, ReportError> {
+    let film = Film::read_exr(frame)
+        .map_err(|e| ReportError::Input(format!("{}: {e}", frame.display())))?;
     let (values, label) = match channel {
         CostChannel::Splits => (&film.splits, "splits/spp"),
         CostChannel::Rays => (&film.rays, "rays/spp"),
     };
-    if values.len() != (film.width * film.height) as usize {
-        return Err(format!("{}: no {label} channel", frame.display()));
+    if values.len() as u64 != film.width as u64 * film.height as u64 {
+        return Err(ReportError::Input(format!(
+            "{}: no {label} channel",
+            frame.display()
+        )));
     }
     let max = values.iter().copied().fold(0.0f32, f32::max);
     let scale = if max > 0.0 { 1.0 / max } else { 0.0 };
@@ -256,10 +427,14 @@ pub fn heatmap(frame: &Path, out: &Path, channel: CostChannel) -> Result<f32, St
     let label_w = text_width(&format!("{max:.2}"), 2).max(text_width(label, 1)) + 12;
     let margin = 16;
     let (w, h) = (film.width, film.height.max(80));
-    let mut c = Canvas::new(w + margin + bar_w + label_w, h + 2 * margin, [16, 16, 16]);
+    let mut c = Canvas::new(
+        w as u64 + (margin + bar_w + label_w) as u64,
+        h as u64 + 2 * margin as u64,
+        [16, 16, 16],
+    )?;
     for y in 0..film.height {
         for x in 0..film.width {
-            let v = values[(y * film.width + x) as usize];
+            let v = values[y as usize * film.width as usize + x as usize];
             c.set(x, y + margin, ramp(v * scale));
         }
     }
@@ -296,9 +471,34 @@ mod tests {
     }
 
     #[test]
-    fn every_label_character_has_a_glyph() {
-        for ch in "0123456789.-/splits rays".chars() {
-            assert!(glyph(ch).is_some(), "{ch}");
+    fn every_name_character_has_its_own_glyph() {
+        let chars: Vec<char> = ('a'..='z')
+            .chain('A'..='Z')
+            .chain('0'..='9')
+            .chain("._-#/?".chars())
+            .collect();
+        let mut seen = std::collections::HashMap::new();
+        for &ch in &chars {
+            let g = glyph(ch).unwrap_or_else(|| panic!("no glyph for {ch:?}"));
+            assert!(g.iter().all(|row| row >> 5 == 0), "{ch:?} is 5 wide");
+            if let Some(other) = seen.insert(g, ch) {
+                panic!("{ch:?} looks like {other:?}");
+            }
         }
+        assert_eq!(glyph(' '), Some([0; 7]));
+    }
+
+    #[test]
+    fn name_prefixes_drop_the_frame_digits() {
+        assert_eq!(name_prefix("turntable.0007.exr"), "turntable");
+        assert_eq!(name_prefix("hd2_0120.exr"), "hd2");
+        assert_eq!(name_prefix("0001.exr"), "");
+    }
+
+    #[test]
+    fn huge_canvases_are_refused_not_allocated() {
+        assert!(Canvas::new(100_000, 100_000, [0; 3]).is_err());
+        assert!(Canvas::new(u32::MAX as u64 * 8, 1, [0; 3]).is_err());
+        assert!(Canvas::new(64, 64, [0; 3]).is_ok());
     }
 }

@@ -124,10 +124,29 @@ pub fn upsert_record(path: &std::path::Path, record: &FrameRecord) -> std::io::R
     crate::film::write_atomic(path, out.as_bytes())
 }
 
-/// Reads every record of a statistics file (or of every `*.stats.jsonl` in a directory),
-/// sorted by frame; for a frame recorded in several files the last file read wins.
-pub fn read_records(path: &std::path::Path) -> Result<Vec<FrameRecord>, String> {
-    let files: Vec<std::path::PathBuf> = if path.is_dir() {
+/// The records of one sequence: the name (the statistics file's name before
+/// `.stats.jsonl`) and its records, sorted by frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SequenceStats {
+    /// Sequence name.
+    pub name: String,
+    /// Records, one per frame (the last line of a frame wins), sorted by frame.
+    pub records: Vec<FrameRecord>,
+}
+
+/// Reads a statistics file, or every `*.stats.jsonl` in a directory: one entry per file
+/// (so per sequence), sorted by name. Sequences are never merged: frame 3 of one is not
+/// frame 3 of another. A line that does not parse is skipped and reported through `warn`
+/// as `file:line: why`, so one damaged line does not hide the rest. Errors (a path that
+/// is not a regular file or directory, a directory without statistics, a file that cannot
+/// be read) are bad input.
+pub fn read_sequences(
+    path: &std::path::Path,
+    mut warn: impl FnMut(String),
+) -> Result<Vec<SequenceStats>, String> {
+    use crate::input::{read_text, MAX_STATS_BYTES};
+    let meta = std::fs::metadata(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let files: Vec<std::path::PathBuf> = if meta.is_dir() {
         let mut v: Vec<_> = std::fs::read_dir(path)
             .map_err(|e| format!("{}: {e}", path.display()))?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -141,20 +160,106 @@ pub fn read_records(path: &std::path::Path) -> Result<Vec<FrameRecord>, String> 
     if files.is_empty() {
         return Err(format!("{}: no *.stats.jsonl files", path.display()));
     }
-    let mut by_frame = std::collections::BTreeMap::new();
+    let mut out = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(&f).map_err(|e| format!("{}: {e}", f.display()))?;
+        let text = read_text(&f, MAX_STATS_BYTES, "statistics file")
+            .map_err(|e| format!("{}: {e}", f.display()))?;
+        let mut by_frame = std::collections::BTreeMap::new();
         for (i, line) in text
             .lines()
             .enumerate()
             .filter(|(_, l)| !l.trim().is_empty())
         {
-            let r: FrameRecord = serde_json::from_str(line)
-                .map_err(|e| format!("{}:{}: {e}", f.display(), i + 1))?;
-            by_frame.insert(r.frame, r);
+            match serde_json::from_str::<FrameRecord>(line) {
+                Ok(r) => {
+                    by_frame.insert(r.frame, r);
+                }
+                Err(e) => warn(format!("{}:{}: skipped: {e}", f.display(), i + 1)),
+            }
+        }
+        let file_name = f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let name = file_name
+            .strip_suffix(".stats.jsonl")
+            .unwrap_or(&file_name)
+            .to_string();
+        out.push(SequenceStats {
+            name,
+            records: by_frame.into_values().collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// Keeps only the sequence `name`; an error listing the names if there is none.
+pub fn pick_sequence(
+    sequences: Vec<SequenceStats>,
+    name: &str,
+) -> Result<Vec<SequenceStats>, String> {
+    let names: Vec<String> = sequences.iter().map(|s| s.name.clone()).collect();
+    let picked: Vec<SequenceStats> = sequences.into_iter().filter(|s| s.name == name).collect();
+    if picked.is_empty() {
+        return Err(format!(
+            "no sequence {name:?} here; sequences: {}",
+            names.join(", ")
+        ));
+    }
+    Ok(picked)
+}
+
+/// The report of several sequences, one after another: for `table` a heading
+/// `sequence NAME` above each table, for `csv` one table with a leading `sequence`
+/// column, for `json` `{"sequences": [{"sequence": NAME, "frames": …, "totals": …}]}`.
+pub fn report_sequences(sequences: &[SequenceStats], format: Format) -> String {
+    match format {
+        Format::Table => sequences
+            .iter()
+            .map(|s| format!("sequence {}\n{}", s.name, report(&s.records, format)))
+            .collect::<Vec<_>>()
+            .join("\n"),
+        Format::Csv => {
+            let mut out = String::new();
+            for (k, s) in sequences.iter().enumerate() {
+                let name = csv_field(&s.name);
+                for (i, line) in report(&s.records, format).lines().enumerate() {
+                    if i == 0 {
+                        if k == 0 {
+                            out.push_str(&format!("sequence,{line}\n"));
+                        }
+                    } else {
+                        out.push_str(&format!("{name},{line}\n"));
+                    }
+                }
+            }
+            out
+        }
+        Format::Json => {
+            let list: Vec<serde_json::Value> = sequences
+                .iter()
+                .map(|s| {
+                    let mut v: serde_json::Value =
+                        serde_json::from_str(&report(&s.records, format)).unwrap_or_default();
+                    v["sequence"] = serde_json::Value::String(s.name.clone());
+                    v
+                })
+                .collect();
+            let mut out = serde_json::to_string_pretty(&serde_json::json!({ "sequences": list }))
+                .unwrap_or_default();
+            out.push('\n');
+            out
         }
     }
-    Ok(by_frame.into_values().collect())
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// Output format of `gemfire stats`.

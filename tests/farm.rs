@@ -368,11 +368,13 @@ fn stats_previews_sheets_and_heatmaps() {
     assert!(o.status.success());
     let csv = String::from_utf8(o.stdout).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert!(lines[0].starts_with("frame,seconds,mrays_per_s"));
+    assert!(lines[0].starts_with("sequence,frame,seconds,mrays_per_s"));
     assert_eq!(lines.len(), 1 + 4 + 1, "{csv}");
-    assert!(lines[5].starts_with("total,"));
+    assert!(lines[5].starts_with("farm,total,"));
     let o = gemfire(&["stats", &out, "--format", "json"]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v = &v["sequences"][0];
+    assert_eq!(v["sequence"], "farm");
     assert_eq!(v["frames"].as_array().unwrap().len(), 4);
     let share = v["totals"]["derived"]["split_time_share"].as_f64().unwrap();
     assert!(share > 0.0 && share < 1.0, "{share}");
@@ -397,7 +399,8 @@ fn stats_previews_sheets_and_heatmaps() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (w, h) = png_size(&sheet);
     assert_eq!(w, 6 + 2 * (48 + 6));
-    assert_eq!(h, 6 + 2 * (32 + 18 + 6));
+    // The sequence's name heads the sheet.
+    assert_eq!(h, 6 + 18 + 2 * (32 + 18 + 6));
 
     let heat = Path::new(&out).join("heat.png");
     let o = gemfire(&[
