@@ -10,6 +10,7 @@ mod farm;
 mod optics;
 mod output;
 mod render;
+mod reports;
 mod resume;
 mod sequences;
 mod shapes;
