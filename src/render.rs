@@ -440,12 +440,12 @@ pub fn run(
     let mut summary = RunSummary::default();
     if opts.dry_run {
         for (f, why) in &reasons {
-            let verb = match (why, why.reason()) {
-                (Stale::Current, _) => "skip (complete)".to_string(),
-                (_, Some(r)) => format!("render ({r})"),
-                (_, None) => "render".to_string(),
-            };
-            println!("{verb} frame {f} -> {}", frame_path(scene, *f).display());
+            let path = frame_path(scene, *f);
+            match (why, why.reason()) {
+                (Stale::Current, _) => println!("skip (complete) frame {f} -> {}", path.display()),
+                (_, Some(r)) => println!("render frame {f} -> {}: {r}", path.display()),
+                (_, None) => println!("render frame {f} -> {}", path.display()),
+            }
         }
         let n = plan.iter().filter(|p| p.1).count();
         println!("{n} to render, {} to skip", plan.len() - n);

@@ -54,7 +54,8 @@ fn changed_settings_rerender_and_say_why() {
     let (code, stdout, _) = run(&file, &out, &["--spp", "3", "--dry-run"]);
     assert_eq!(code, 0);
     assert!(
-        stdout.contains("render (settings changed (spp 2 → 3)) frame 1"),
+        stdout.contains("render frame 1 -> ")
+            && stdout.contains("resume.0001.exr: settings changed (spp 2 → 3)"),
         "{stdout}"
     );
 
