@@ -145,7 +145,8 @@ impl Film {
 
     /// Reads a file written by [`Film::encode_exr`] (or any EXR with R, G, B and optionally
     /// A, Z, `id` and the cost channels, under their current names or the older `splits`
-    /// and `rays`). Only a regular file under [`MAX_EXR_BYTES`] is opened.
+    /// and `rays`; absent cost channels are left empty). Only a regular file under
+    /// [`MAX_EXR_BYTES`] is opened.
     pub fn read_exr(path: &Path) -> std::result::Result<Film, ReadError> {
         let file = open_regular(path, MAX_EXR_BYTES, "EXR frame")?;
         let image = read()
@@ -160,6 +161,9 @@ impl Film {
         let provenance = provenance_of(&layer.attributes);
         let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
         let mut film = Film::new(w, h);
+        // Cost channels a file lacks stay empty (not zero), so a heat map can say so.
+        film.splits.clear();
+        film.rays.clear();
         for ch in &layer.channel_data.list {
             let values: Vec<f32> = ch.sample_data.values_as_f32().collect();
             let name = ch.name.to_string();

@@ -241,3 +241,41 @@ fn malformed_input_is_exit_2_at_once_naming_the_path() {
     ]);
     assert_eq!(code, 1, "{err}");
 }
+
+#[test]
+fn heatmaps_read_old_and_new_channel_names_and_refuse_a_frame_without_them() {
+    use exr::prelude::*;
+    let dir = tempdir();
+    let png = dir.path().join("h.png");
+    let write = |name: &str, extra: Option<&str>| {
+        let mut chans = vec![AnyChannel::new("R", FlatSamples::F32(vec![0.5; 16]))];
+        if let Some(e) = extra {
+            chans.push(AnyChannel::new(
+                e,
+                FlatSamples::F32((0..16).map(|i| i as f32).collect()),
+            ));
+        }
+        let layer = Layer::new(
+            (4, 4),
+            LayerAttributes::default(),
+            Encoding::UNCOMPRESSED,
+            AnyChannels::sort(SmallVec::from_vec(chans)),
+        );
+        let path = dir.path().join(name);
+        Image::from_layer(layer).write().to_file(&path).unwrap();
+        path
+    };
+    for (file, chan) in [("old.exr", "splits"), ("new.exr", "gemfire.splits")] {
+        let p = write(file, Some(chan));
+        let (code, _, err) = run(&["heatmap", p.to_str().unwrap(), "-o", png.to_str().unwrap()]);
+        assert_eq!(code, 0, "{chan}: {err}");
+        assert!(err.contains("0–15.00"), "{err}");
+    }
+    let p = write("none.exr", None);
+    let (code, _, err) = run(&["heatmap", p.to_str().unwrap(), "-o", png.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("none.exr") && err.contains("no splits"),
+        "{err}"
+    );
+}
