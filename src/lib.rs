@@ -33,6 +33,7 @@ pub mod obj;
 pub mod optics;
 pub mod preview;
 pub mod progress;
+pub mod provenance;
 pub mod render;
 pub mod report;
 pub mod resolve;

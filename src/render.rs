@@ -17,11 +17,12 @@ use rayon::prelude::*;
 use crate::animation::run_systems;
 use crate::colour::xyz_to_srgb_matrix;
 use crate::film::{
-    frame_file_name, is_complete_frame, is_stale_temp, is_temp_of, temp_path, write_synced, Film,
+    frame_file_name, is_stale_temp, is_temp_of, read_complete_frame, temp_path, write_synced, Film,
 };
 use crate::frame_scene::{extract_cancellable, FrameScene};
 use crate::preview::write_preview;
 use crate::progress::{self, stamped, FrameProgress};
+use crate::provenance::{settings_hash, Provenance};
 use crate::resolve::Scene;
 use crate::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::sequence::TracerSettings;
@@ -97,7 +98,22 @@ struct TileOut {
     rgba: Vec<[f32; 4]>,
     splits: Vec<f32>,
     rays: Vec<f32>,
+    depth: Vec<f32>,
+    id: Vec<f32>,
     n: Counters,
+}
+
+/// The most frequent id (0 = background), the smallest on a tie: deterministic whatever
+/// the sample order. Sorts `ids` in place.
+fn majority(ids: &mut [u32]) -> u32 {
+    ids.sort_unstable();
+    let (mut best, mut best_n) = (0, 0);
+    for run in ids.chunk_by(|a, b| a == b) {
+        if run.len() > best_n {
+            (best, best_n) = (run[0], run.len());
+        }
+    }
+    best
 }
 
 /// Renders one frame scene into a film, or `None` if cancelled part-way (never a partial
@@ -126,6 +142,9 @@ pub fn render_frame(
             let mut rgba = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
             let mut splits = Vec::with_capacity(rgba.capacity());
             let mut rays = Vec::with_capacity(rgba.capacity());
+            let mut depth = Vec::with_capacity(rgba.capacity());
+            let mut id = Vec::with_capacity(rgba.capacity());
+            let mut ids = Vec::with_capacity(spp as usize);
             let mut n = Counters::default();
             for y in y0..y1 {
                 for x in x0..x1 {
@@ -136,6 +155,8 @@ pub fn render_frame(
                         Sampler::new(settings.seed, frame, pixel, u32::MAX).get(Purpose::Pixel, 0);
                     let mut xyz = Vec3::ZERO;
                     let (mut hits, mut split_count) = (0u32, 0u32);
+                    let mut dist = 0.0f64;
+                    ids.clear();
                     let rays_before = n.rays;
                     for s in 0..spp {
                         let mut sampler = Sampler::new(settings.seed, frame, pixel, s);
@@ -155,6 +176,10 @@ pub fn render_frame(
                         xyz += v.xyz;
                         hits += v.hit as u32;
                         split_count += v.splits;
+                        if v.hit {
+                            dist += v.depth as f64;
+                        }
+                        ids.push(if v.hit { v.surface + 1 } else { 0 });
                     }
                     // Finite samples can still overflow when summed over many samples or
                     // turned into RGB: such a pixel is zeroed and counted, so no non-finite
@@ -167,6 +192,11 @@ pub fn render_frame(
                     rgba.push([rgb.x, rgb.y, rgb.z, hits as f32 / spp as f32]);
                     splits.push(split_count as f32 / spp as f32);
                     rays.push((n.rays - rays_before) as f32 / spp as f32);
+                    // Z: mean distance of the samples that hit; 0 (not infinity: no
+                    // non-finite value is written) where none did.
+                    let z = if hits > 0 { dist / hits as f64 } else { 0.0 } as f32;
+                    depth.push(if z.is_finite() { z } else { 0.0 });
+                    id.push(majority(&mut ids) as f32);
                 }
             }
             (hooks.on_tile)(&n);
@@ -174,6 +204,8 @@ pub fn render_frame(
                 rgba,
                 splits,
                 rays,
+                depth,
+                id,
                 n,
             })
         })
@@ -186,6 +218,8 @@ pub fn render_frame(
             rgba,
             splits,
             rays,
+            depth,
+            id,
             n,
         },
     ) in tiles.iter().zip(results)
@@ -197,6 +231,8 @@ pub fn render_frame(
             film.rgba[k] = p;
             film.splits[k] = s;
             film.rays[k] = r;
+            film.depth[k] = depth[i];
+            film.id[k] = id[i];
         }
         total += n;
     }
@@ -216,7 +252,13 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     )?;
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    let (mut film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    if scene.spec.output.clamp_gamut {
+        for p in &mut film.rgba {
+            let c = crate::colour::clamp_to_gamut(Vec3::new(p[0], p[1], p[2]));
+            [p[0], p[1], p[2]] = c.to_array();
+        }
+    }
     let seconds = t1.elapsed().as_secs_f64();
     let record = FrameRecord {
         frame,
@@ -276,14 +318,84 @@ pub fn stats_path(scene: &Scene) -> PathBuf {
 
 /// Whether to render (true) or skip each selected frame.
 pub fn plan(scene: &Scene, frames: &[u32], overwrite: bool) -> Vec<(u32, bool)> {
-    let (w, h) = scene.spec.output.resolution;
+    let hash = settings_hash(scene);
     frames
         .iter()
-        .map(|&f| {
-            (
-                f,
-                overwrite || !is_complete_frame(&frame_path(scene, f), w, h),
-            )
+        .map(|&f| (f, overwrite || stale(scene, f, &hash) != Stale::Current))
+        .collect()
+}
+
+/// Whether the file of a frame can be kept, and why not.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stale {
+    /// Complete and made with the current settings: skip it.
+    Current,
+    /// No file yet.
+    Missing,
+    /// Rendered again because `--overwrite` was given.
+    Overwrite,
+    /// The file does not decode (truncated, not an EXR) or has another size.
+    Unreadable,
+    /// The file was written by another sequence (its name).
+    OtherSequence(String),
+    /// The settings changed: what changed (`spp 4 → 16`), `scene` when only the settings
+    /// hash differs, or that the file records no settings (older files).
+    Changed(String),
+}
+
+impl Stale {
+    /// Why the frame is rendered again, for the log and the dry run; `None` when there is
+    /// nothing to say (kept, or not rendered yet).
+    pub fn reason(&self) -> Option<String> {
+        match self {
+            Stale::Current | Stale::Missing => None,
+            Stale::Overwrite => Some("--overwrite".into()),
+            Stale::Unreadable => Some("incomplete or unreadable".into()),
+            Stale::OtherSequence(n) => Some(format!("written by another sequence ({n})")),
+            Stale::Changed(what) => Some(format!("settings changed ({what})")),
+        }
+    }
+}
+
+/// Whether the existing file of `frame` is a complete frame of the current settings
+/// (`hash` is [`settings_hash`] of the scene).
+pub fn stale(scene: &Scene, frame: u32, hash: &str) -> Stale {
+    let path = frame_path(scene, frame);
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Stale::Missing;
+    }
+    let (w, h) = scene.spec.output.resolution;
+    let Some(film) = read_complete_frame(&path, w, h) else {
+        return Stale::Unreadable;
+    };
+    let Some(old) = film.provenance else {
+        return Stale::Changed("no gemfire settings in the file".into());
+    };
+    if old.sequence != scene.spec.name {
+        return Stale::OtherSequence(old.sequence);
+    }
+    if old.frame != frame {
+        return Stale::Changed(format!("written as frame {}", old.frame));
+    }
+    if old.settings_hash != hash {
+        return Stale::Changed(old.changes_to(&Provenance::of(scene, frame, hash)));
+    }
+    Stale::Current
+}
+
+/// [`plan`] with the reason for each frame: a run renders the frames that are not
+/// [`Stale::Current`].
+pub fn plan_reasons(
+    scene: &Scene,
+    frames: &[u32],
+    overwrite: bool,
+    hash: &str,
+) -> Vec<(u32, Stale)> {
+    frames
+        .iter()
+        .map(|&f| match stale(scene, f, hash) {
+            Stale::Current | Stale::Missing if overwrite => (f, Stale::Overwrite),
+            s => (f, s),
         })
         .collect()
 }
@@ -341,12 +453,21 @@ pub fn run(
     frames: &[u32],
     opts: &RunOptions,
 ) -> Result<RunSummary, RenderError> {
-    let plan = plan(scene, frames, opts.overwrite);
+    let hash = settings_hash(scene);
+    let reasons = plan_reasons(scene, frames, opts.overwrite, &hash);
+    let plan: Vec<(u32, bool)> = reasons
+        .iter()
+        .map(|(f, s)| (*f, *s != Stale::Current))
+        .collect();
     let mut summary = RunSummary::default();
     if opts.dry_run {
-        for &(f, render) in &plan {
-            let verb = if render { "render" } else { "skip (complete)" };
-            println!("{verb} frame {f} -> {}", frame_path(scene, f).display());
+        for (f, why) in &reasons {
+            let path = frame_path(scene, *f);
+            match (why, why.reason()) {
+                (Stale::Current, _) => println!("skip (complete) frame {f} -> {}", path.display()),
+                (_, Some(r)) => println!("render frame {f} -> {}: {r}", path.display()),
+                (_, None) => println!("render frame {f} -> {}", path.display()),
+            }
         }
         let n = plan.iter().filter(|p| p.1).count();
         println!("{n} to render, {} to skip", plan.len() - n);
@@ -368,16 +489,18 @@ pub fn run(
         sig => Err(RenderError::Interrupted(sig as i32)),
     };
 
-    for &(f, render) in &plan {
-        if !render {
+    for (f, why) in &reasons {
+        if *why == Stale::Current {
             eprintln!(
                 "{}",
                 stamped(&format!(
                     "skip frame {f}: {} is complete",
-                    frame_path(scene, f).display()
+                    frame_path(scene, *f).display()
                 ))
             );
-            summary.skipped.push(f);
+            summary.skipped.push(*f);
+        } else if let (false, Some(r)) = (opts.overwrite, why.reason()) {
+            eprintln!("{}", stamped(&format!("frame {f}: {r}; rendering it again")));
         }
     }
     let todo: Vec<u32> = plan.iter().filter(|p| p.1).map(|p| p.0).collect();
@@ -455,10 +578,11 @@ pub fn run(
             drop(tx);
             r
         });
-        let Some((film, record)) = rendered else {
+        let Some((mut film, record)) = rendered else {
             // Only a stop signal cuts a frame short.
             return Err(RenderError::Interrupted(stop_signal().max(1) as i32));
         };
+        film.provenance = Some(Provenance::of(scene, frame, &hash));
         let path = frame_path(scene, frame);
         let bytes = film.encode_exr().map_err(|source| RenderError::Exr {
             path: path.clone(),
