@@ -70,8 +70,9 @@ fn a_stale_statistics_temporary_is_removed() {
     assert!(Path::new(&out).join("trust.stats.jsonl").exists());
 }
 
-/// `n` small square emitters in a grid above the origin, light `i` with `k` lines of its own
-/// (every wavelength distinct in the scene), with `tracer` settings and `gems` in RON.
+/// `n` small square emitters in a grid above the origin, light `i` with `k` lines drawn in
+/// turn from 256 distinct wavelengths (the most a scene may have), with `tracer` settings
+/// and `gems` in RON.
 fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &str) -> String {
     let lights: Vec<String> = (0..n)
         .map(|i| {
@@ -80,7 +81,7 @@ fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &
                 .map(|j| {
                     format!(
                         "({:.4}, 1.0)",
-                        400.0 + ((i * k + j) as f32 * 0.0071) % 380.0
+                        400.0 + ((i * k + j) % gemfire::limits::MAX_LINES) as f32 * 1.25
                     )
                 })
                 .collect();
@@ -104,8 +105,8 @@ fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &
 
 #[test]
 fn the_frame_build_is_linear_in_the_lights() {
-    // 2,000 lights with 16 distinct lines each: 32,000 lines in the scene. A dense weight
-    // per light and scene line was 64 M entries; the sparse lists hold 32,000.
+    // 2,000 lights with 16 lines each, out of the scene's 256 distinct lines: a dense weight
+    // per light and scene line is 512,000 entries, the sparse lists hold 32,000.
     let seq = many_lights(2000, 16, (4, 4), "spp: 1", "");
     let (_, record) = crate::util::render(&seq, 0);
     assert!(
