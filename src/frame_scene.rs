@@ -3,9 +3,10 @@
 //! Like bevy's render-world extraction or pbrt-v4's scene → aggregate step: world-space
 //! triangles in BVH order with their facet normals and surface ids, a table of surfaces,
 //! a table of emitters for light sampling, the distinct spectral lines of all emitters, the
-//! background and the camera. The tracer reads only this, so it runs on every core without
-//! locks and the ECS never enters the hot loop.
+//! background or environment map, and the camera. The tracer reads only this, so it runs on
+//! every core without locks and the ECS never enters the hot loop.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use glam::{Vec3, Vec3A, Vec4};
@@ -19,6 +20,7 @@ use obvhs::BvhBuildParams;
 
 use crate::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
 use crate::dispersion::IndexModel;
+use crate::environment::Environment;
 use crate::sequence::Strength;
 use crate::spectrum::{Smooth, Spectrum};
 
@@ -240,6 +242,9 @@ pub struct FrameScene {
     pub has_smooth_emission: bool,
     /// What escaping rays see.
     pub background: Emission,
+    /// The environment map, which escaping rays see instead of the background, and which
+    /// lights diffuse surfaces.
+    pub environment: Option<Arc<Environment>>,
     /// The camera.
     pub camera: CameraFrame,
     /// Seconds spent building the BVH.
@@ -279,6 +284,13 @@ impl FrameScene {
             Surface::Dielectric { hull, .. } => hull.as_deref(),
             _ => None,
         }
+    }
+
+    /// The frame lit by an environment map as well (smooth radiance: strata are traced).
+    pub fn with_environment(mut self, environment: Option<Arc<Environment>>) -> FrameScene {
+        self.has_smooth_emission |= environment.is_some();
+        self.environment = environment;
+        self
     }
 
     /// Number of triangles.
@@ -449,6 +461,7 @@ pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene 
         surfaces,
         lights,
         background: Emission::new(background, &lines),
+        environment: None,
         lines,
         has_smooth_emission,
         camera: CameraFrame {

@@ -21,6 +21,9 @@ pub const MAX_STATS_BYTES: u64 = 256 << 20;
 /// uncompressed; real frames are far smaller).
 pub const MAX_EXR_BYTES: u64 = 4 << 30;
 
+/// Largest environment map (EXR) read, bytes.
+pub const MAX_ENVIRONMENT_BYTES: u64 = 1 << 30;
+
 /// Why a file could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {

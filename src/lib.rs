@@ -19,6 +19,7 @@ pub mod colour;
 pub mod components;
 pub mod data;
 pub mod dispersion;
+pub mod environment;
 pub mod film;
 pub mod frame_scene;
 pub mod frames;

@@ -57,3 +57,8 @@ pub const MIN_LENGTH: f32 = 1e-6;
 pub const MAX_ANGLE_DEG: f32 = 1e7;
 /// Values in a spectrum table (emission, absorption).
 pub const MAX_SPECTRUM_VALUE: f32 = 1e12;
+/// Width of an environment map, texels (0.02° a texel).
+pub const MAX_ENVIRONMENT_WIDTH: usize = 16384;
+/// Height of an environment map, texels. At the largest size the map takes 1.5 GiB of
+/// texels and 0.5 GiB of sampling tables.
+pub const MAX_ENVIRONMENT_HEIGHT: usize = 8192;

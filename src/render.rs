@@ -192,7 +192,8 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
     run_systems(&mut scene.world, frame as f32);
-    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32);
+    let fs = extract(&scene.world, &scene.background, w as f32 / h as f32)
+        .with_environment(scene.environment.clone());
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;

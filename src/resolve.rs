@@ -15,13 +15,14 @@ use crate::components::{
     Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
     SpawnOrder, Transform, Turntable,
 };
+use crate::environment::Environment;
 use crate::frame_scene::STRATA_NM;
 use crate::illuminant;
 use crate::limits::*;
 use crate::obj::load_obj;
 use crate::sequence::{
-    AnimationSpec, CameraSpec, EmissionSpec, MaterialSpec, SequenceError, SequenceSpec,
-    SpectrumSpec, Strength, TransformSpec,
+    AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, MaterialSpec, SequenceError,
+    SequenceSpec, SpectrumSpec, Strength, TransformSpec,
 };
 use crate::shapes::{emitter_mesh, gem_mesh, Shape};
 use crate::spectrum::{Smooth, Spectrum};
@@ -34,6 +35,8 @@ pub struct Scene {
     pub world: World,
     /// What escaping rays see (emitted radiance).
     pub background: Spectrum,
+    /// The environment map, which escaping rays see instead of the background.
+    pub environment: Option<Arc<Environment>>,
 }
 
 struct Check<'a> {
@@ -356,6 +359,7 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 .scale(*r)
         }
     };
+    let environment = check_environment(&c, &spec, base_dir)?;
     c.length("lights", spec.lights.len(), MAX_LIGHTS)?;
     c.length("gems", spec.gems.len(), MAX_GEMS)?;
 
@@ -533,7 +537,59 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
         spec,
         world,
         background,
+        environment,
     })
+}
+
+/// Checks and builds the environment: strength and rotation first (cheap), then the map,
+/// read from a file relative to `base_dir` or generated.
+fn check_environment(
+    c: &Check,
+    spec: &SequenceSpec,
+    base_dir: &Path,
+) -> Result<Option<Arc<Environment>>, SequenceError> {
+    use crate::environment::{builtin, read_exr};
+    let Some(e) = &spec.environment else {
+        return Ok(None);
+    };
+    if spec.tracer.background.is_some() {
+        return Err(c.err(
+            "environment",
+            "give tracer.background or environment, not both: the environment is what escaping rays see",
+        ));
+    }
+    let (EnvironmentSpec::File {
+        strength,
+        rotation_deg,
+        ..
+    }
+    | EnvironmentSpec::Builtin {
+        strength,
+        rotation_deg,
+        ..
+    }) = e;
+    c.strength("environment.strength", &Strength::Radiance(*strength))?;
+    c.bounded("environment.rotation_deg", *rotation_deg, MAX_ANGLE_DEG)?;
+    let (field, map) = match e {
+        EnvironmentSpec::File { path, .. } => {
+            let p = base_dir.join(path);
+            let map = read_exr(&p).map_err(|e| {
+                c.err(
+                    "environment.path",
+                    format!("{}: {e}", quote(&p.display().to_string())),
+                )
+            })?;
+            ("environment.path", map)
+        }
+        EnvironmentSpec::Builtin { name, .. } => {
+            let map = builtin(name).map_err(|e| c.err("environment.name", e.to_string()))?;
+            ("environment.name", map)
+        }
+    };
+    let (w, h, texels) = map;
+    Environment::new(w, h, &texels, *strength, *rotation_deg)
+        .map(|e| Some(Arc::new(e)))
+        .map_err(|e| c.err(field, e.to_string()))
 }
 
 /// Checks the top level, the output names and the tracer settings: everything that does not

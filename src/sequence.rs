@@ -44,6 +44,41 @@ pub struct SequenceSpec {
     /// Gems and other objects.
     #[serde(default)]
     pub gems: Vec<GemSpec>,
+    /// An HDR environment around the scene (replaces `tracer.background`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<EnvironmentSpec>,
+}
+
+/// An equirectangular environment map (the convention is in [`crate::environment`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum EnvironmentSpec {
+    /// An OpenEXR file of linear Rec. 709 radiance.
+    File {
+        /// Path, relative to the sequence file's directory.
+        path: String,
+        /// Radiance multiplier.
+        #[serde(default = "one")]
+        strength: f32,
+        /// Turn of the map about +y, degrees.
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+    /// A procedural map made at resolve time (`"studio"`).
+    Builtin {
+        /// Which one.
+        name: String,
+        /// Radiance multiplier.
+        #[serde(default = "one")]
+        strength: f32,
+        /// Turn of the map about +y, degrees.
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+}
+
+fn one() -> f32 {
+    1.0
 }
 
 fn default_frames() -> u32 {

@@ -4,8 +4,11 @@
 //! kept on two explicit stacks rather than in recursion: white rays, and the monochromatic
 //! rays that splits create. At a dielectric both Fresnel branches are followed (total
 //! internal reflection takes the whole weight); mirrors reflect; diffuse surfaces are lit
-//! directly by the area lights with stratified shadow rays; emitters and the background are
-//! seen directly or through specular chains.
+//! directly by the area lights with stratified shadow rays and by the environment map (if
+//! any) with luminance-sampled shadow rays; emitters and the background or environment are
+//! seen directly or through specular chains. A ray leaving the scene sees the environment's
+//! texel as the spectrum `Σ c_k B_k` of [`crate::environment`]: a white ray the XYZ of its
+//! throughput times it, a stratum ray its value at λ times the band, a line ray nothing.
 //!
 //! **Split once.** A white ray that meets a dispersive dielectric splits: its reflection
 //! stays one white ray, weighted by the exact Fresnel reflectance at every grid wavelength;
@@ -30,6 +33,7 @@ use glam::Vec3;
 
 use crate::colour::{cmf, xyz_smooth_product};
 use crate::dispersion::IndexModel;
+use crate::environment::{basis, Environment};
 use crate::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
 use crate::optics::{fresnel_dielectric, reflect, refract};
 use crate::sampler::{Purpose, Sampler};
@@ -222,7 +226,11 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         w.n.rays += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            w.out.xyz += white_emission(&s.background, &r.throughput, &s.lines);
+            w.out.xyz += match &s.environment {
+                // XYZ(T · Σ c_k B_k) = M(T) c (linear in the texel's RGB).
+                Some(env) => basis().xyz_matrix(&r.throughput) * env.rgb(r.d),
+                None => white_emission(&s.background, &r.throughput, &s.lines),
+            };
             return;
         };
         w.out.hit |= camera;
@@ -260,6 +268,12 @@ impl<'a> Tracer<'a> {
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
                         w.out.xyz += g * white_emission(&e.emission, &tp, &s.lines);
+                    }
+                }
+                if let Some(env) = &s.environment {
+                    let c = self.environment_direct(env, p, ns, w);
+                    if c != Vec3::ZERO {
+                        w.out.xyz += basis().xyz_matrix(&tp) * c;
                     }
                 }
             }
@@ -440,7 +454,13 @@ impl<'a> Tracer<'a> {
         w.n.rays += 1;
         w.n.mono_casts += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            w.out.xyz += (r.throughput * self.mono_emission(&s.background, &r)) * cmf(r.lambda);
+            let seen = match (&s.environment, r.kind) {
+                (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
+                // A smooth map has no lines.
+                (Some(_), Mono::Line(_)) => 0.0,
+                (None, _) => self.mono_emission(&s.background, &r),
+            };
+            w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
             return;
         };
         let p = r.o + t * r.d;
@@ -470,6 +490,12 @@ impl<'a> Tracer<'a> {
                     let g = self.direct(p, ns, j, w);
                     if g > 0.0 {
                         sum += g * self.mono_emission(&e.emission, &r);
+                    }
+                }
+                if let (Some(env), Mono::Band(b)) = (&s.environment, r.kind) {
+                    let c = self.environment_direct(env, p, ns, w);
+                    if c != Vec3::ZERO {
+                        sum += b * basis().eval(c, r.lambda);
                     }
                 }
                 w.out.xyz += (weight * sum) * cmf(r.lambda);
@@ -542,6 +568,45 @@ impl<'a> Tracer<'a> {
             }
         }
         g * e.area / (m as f32 * PI)
+    }
+}
+
+impl Tracer<'_> {
+    /// The environment's direct light at a Lambertian point, as the linear sRGB whose
+    /// spectrum (`Σ c_k B_k`) times the albedo is the reflected radiance: the estimate of
+    /// `(1/π) ∫ L(ω) V(ω) cos θ dω` with `shadow_samples` luminance-sampled directions,
+    /// `(1/m) Σ L(ω) V cos θ / (π p(ω))`, the first dimension (the map row) stratified. The
+    /// map is linear in RGB and so is the estimate: the spectrum is formed once, after the
+    /// sum. Directions below the surface contribute nothing, so no light path is missed or
+    /// counted twice (a Whitted diffuse surface sends no other ray toward the map).
+    fn environment_direct(&self, env: &Environment, p: Vec3, ns: Vec3, w: &mut Walk) -> Vec3 {
+        let s = self.scene;
+        let m = self.settings.shadow_samples;
+        let eps = offset(p);
+        let o = p + ns * eps;
+        let mut c = Vec3::ZERO;
+        for k in 0..m {
+            let u0 = (k as f32 + w.sampler.next_light()) / m as f32;
+            let u = [
+                u0,
+                w.sampler.next_light(),
+                w.sampler.next_light(),
+                w.sampler.next_light(),
+            ];
+            let Some((d, rgb, pdf)) = env.sample(u) else {
+                continue;
+            };
+            let cos = ns.dot(d);
+            if cos <= 0.0 {
+                continue;
+            }
+            w.n.rays += 1;
+            w.n.shadow_rays += 1;
+            if !s.occluded(o, d, f32::INFINITY) {
+                c += rgb * (cos / pdf);
+            }
+        }
+        c / (m as f32 * PI)
     }
 }
 

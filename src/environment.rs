@@ -1,0 +1,558 @@
+//! Studio light: an HDR environment map around the scene, seen by escaping rays and
+//! importance-sampled at diffuse surfaces.
+//!
+//! **Convention.** The map is equirectangular, `width` × `height` texels of linear Rec. 709
+//! radiance (the units of a light's luminance-normalised `Radiance`: (1, 1, 1) is Y = 1),
+//! row 0 at the top. World +y is up. For a unit direction d, first turned into the map's
+//! frame by the rotation `rotation_deg` = α about +y,
+//! `l = (x cos α − z sin α, y, x sin α + z cos α)` (the map turned by +α, right-handed),
+//! `u = 1/2 + atan2(l_x, −l_z) / 2π` and `v = acos(l_y) / π`, so the centre column (u = 1/2)
+//! looks along −z, u grows toward +x (u = 3/4 is +x, u = 0 and 1 are +z), v = 0 is +y and
+//! v = 1 is −y. Lookup is **nearest**: texel (⌊u·W⌋, ⌊v·H⌋), clamped to the map. Nearest
+//! makes the map a piecewise-constant function on the sphere, which the sampler below
+//! reproduces exactly.
+//!
+//! **Importance sampling.** A texel in row j covers the solid angle
+//! `Ω_j = (2π / W) (cos θ_j − cos θ_{j+1})`, θ_j = π j / H (the sin θ Jacobian of the
+//! equirectangular map, integrated over the row). Texel (i, j) is picked with probability
+//! `Y_ij Ω_j / Σ Y Ω` (Y = Rec. 709 luminance; a marginal CDF over rows and a conditional CDF
+//! per row), then a direction uniform in solid angle inside it (φ uniform, cos θ uniform),
+//! so the solid-angle pdf is exactly `Y_ij / Σ Y Ω`: constant on each texel, consistent with
+//! the nearest lookup, and proportional to the luminance the ray will carry.
+//!
+//! **RGB → spectrum.** A texel (r, g, b) is the spectrum `r B_r + g B_g + b B_b`, the linear
+//! *spectral primary decomposition* of Mallett & Yuksel 2019 ("Spectral Primary Decomposition
+//! for Rendering with sRGB Reflectance"). Their tables are not used; the bases are built here:
+//! three smooth positive Gaussian bumps g_j (centres 625, 535, 460 nm, σ = 18, 28, 16 nm) whose chromaticities
+//! span a triangle containing the sRGB gamut, integrated to linear sRGB exactly as the film
+//! does (`colour::smooth_weights`, then `XYZ_TO_LINEAR_SRGB`), giving the 3×3 matrix A with
+//! columns rgb(g_j). Then `B_k = Σ_j (A⁻¹)_jk g_j`, so `rgb(B_k) = A A⁻¹ e_k = e_k` exactly.
+//! Because the sRGB primaries lie inside the bumps' triangle, every entry of A⁻¹ is ≥ 0, so
+//! each basis is a non-negative mix of smooth positive bumps: smooth and non-negative by
+//! construction (a unit test checks both). By linearity every texel round-trips to its RGB.
+//! Unlike Mallett & Yuksel the sum B_r + B_g + B_b is not constrained to 1: that bound keeps
+//! reflectances ≤ 1, which radiance does not need.
+//!
+//! Linearity also makes escape rays cheap: the XYZ a white ray of throughput T sees is
+//! `Σ_k c_k XYZ(T · B_k) = M(T) c`, with the 3×3 matrix M(T) computed once per ray (or once
+//! per diffuse hit for all its environment samples).
+
+use std::f32::consts::PI;
+use std::io::{BufReader, Seek};
+use std::path::Path;
+use std::sync::OnceLock;
+
+use glam::{Mat3, Vec3};
+
+use crate::colour::{smooth_weights, XYZ_TO_LINEAR_SRGB};
+use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
+use crate::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
+use crate::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
+
+/// The names `Builtin(name: …)` accepts.
+pub const BUILTIN_NAMES: &[&str] = &["studio"];
+
+/// Size of the built-in studio map (2:1, 0.7° a texel: soft boxes of tens of degrees have
+/// clean edges, and the map costs 1.5 MiB).
+pub const STUDIO_SIZE: (usize, usize) = (512, 256);
+
+/// Rec. 709 luminance weights (the Y row of the linear sRGB → XYZ matrix).
+const LUMA: Vec3 = Vec3::new(0.2126, 0.7152, 0.0722);
+
+/// Why an environment could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvironmentError {
+    /// The file could not be opened (missing, not a regular file, too large).
+    #[error("{0}")]
+    Input(#[from] InputError),
+    /// The file is not an OpenEXR image with R, G and B channels.
+    #[error("is not an OpenEXR image with R, G and B channels ({0})")]
+    Exr(String),
+    /// Too many or zero texels.
+    #[error("is {0}x{1} texels; an environment map is 1x1 to {MAX_ENVIRONMENT_WIDTH}x{MAX_ENVIRONMENT_HEIGHT}")]
+    Size(usize, usize),
+    /// A texel that is NaN or infinite.
+    #[error("texel ({0}, {1}) is not a finite number")]
+    NotFinite(usize, usize),
+    /// A texel brighter than [`MAX_RADIANCE`] once scaled by the strength.
+    #[error("texel ({0}, {1}) times the strength is {2:e}, more than {MAX_RADIANCE:e}")]
+    TooBright(usize, usize, f32),
+    /// A built-in name that does not exist.
+    #[error("{0:?} is not a built-in environment; the built-ins are {BUILTIN_NAMES:?}")]
+    UnknownBuiltin(String),
+}
+
+/// The three basis spectra and, per grid sample, their XYZ weights.
+pub struct Basis {
+    /// B_r, B_g, B_b.
+    pub spectra: [Smooth; 3],
+    /// `W_i · B_k(λ_i)` per grid sample i: the XYZ of a smooth T times B_k is
+    /// `Σ_i T_i · weighted[i][k]`.
+    weighted: Vec<[Vec3; 3]>,
+}
+
+/// Centres and standard deviations (nm) of the three Gaussian bumps the bases are mixed
+/// from. Narrow enough that their chromaticity triangle contains the sRGB primaries with a
+/// margin (every off-diagonal entry of A⁻¹ is at least 1 % of its column's diagonal, so the
+/// mix is non-negative), and, among those found by a grid search over centres and widths, the
+/// widest in total (so the bases are as smooth as that allows).
+const BUMPS: [(f64, f64); 3] = [(625.0, 18.0), (535.0, 28.0), (460.0, 16.0)];
+
+/// The spectral primary decomposition bases (built once).
+pub fn basis() -> &'static Basis {
+    static B: OnceLock<Basis> = OnceLock::new();
+    B.get_or_init(|| {
+        let (bumps, a_inv) = bump_mix();
+        let spectra: [Smooth; 3] = std::array::from_fn(|k| {
+            Smooth::from_fn(|l| {
+                let v: f64 = (0..3).map(|j| a_inv[j][k] * bump(bumps[j], l as f64)).sum();
+                v.max(0.0) as f32
+            })
+        });
+        let w = smooth_weights();
+        let weighted = (0..N_SAMPLES)
+            .map(|i| std::array::from_fn(|k| spectra[k].0[i] * w[i]))
+            .collect();
+        Basis { spectra, weighted }
+    })
+}
+
+fn bump((centre, width): (f64, f64), l: f64) -> f64 {
+    (-0.5 * ((l - centre) / width).powi(2)).exp()
+}
+
+/// The bumps and the matrix A⁻¹ (row j, column k: the amount of bump j in B_k).
+pub fn bump_mix() -> ([(f64, f64); 3], [[f64; 3]; 3]) {
+    (BUMPS, mix_of(&BUMPS))
+}
+
+fn mix_of(bumps: &[(f64, f64); 3]) -> [[f64; 3]; 3] {
+    let w = smooth_weights();
+    // A's column j: linear sRGB of bump j, in f64 with the film's weights and matrix.
+    let mut a = [[0.0f64; 3]; 3];
+    for (j, b) in bumps.iter().enumerate() {
+        let mut xyz = [0.0f64; 3];
+        for (i, wi) in w.iter().enumerate() {
+            let s = bump(*b, sample_wavelength(i) as f64);
+            xyz[0] += s * wi.x as f64;
+            xyz[1] += s * wi.y as f64;
+            xyz[2] += s * wi.z as f64;
+        }
+        for (r, row) in XYZ_TO_LINEAR_SRGB.iter().enumerate() {
+            a[r][j] = row[0] * xyz[0] + row[1] * xyz[1] + row[2] * xyz[2];
+        }
+    }
+    inverse3(a)
+}
+
+/// The inverse of a 3×3 matrix by cofactors (A is well conditioned: three distinct bumps).
+fn inverse3(m: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let c = |r: usize, k: usize| {
+        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+        let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+        m[r1][k1] * m[r2][k2] - m[r1][k2] * m[r2][k1]
+    };
+    let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
+    let mut inv = [[0.0; 3]; 3];
+    for (r, row) in inv.iter_mut().enumerate() {
+        for (k, v) in row.iter_mut().enumerate() {
+            *v = c(k, r) / det;
+        }
+    }
+    inv
+}
+
+impl Basis {
+    /// The spectrum of linear sRGB `c`: `c_r B_r + c_g B_g + c_b B_b`.
+    pub fn spectrum(&self, c: Vec3) -> Smooth {
+        Smooth::ZERO
+            .add(&self.spectra[0].scale(c.x))
+            .add(&self.spectra[1].scale(c.y))
+            .add(&self.spectra[2].scale(c.z))
+    }
+
+    /// The value at `lambda` of the spectrum of `c`.
+    #[inline]
+    pub fn eval(&self, c: Vec3, lambda: f32) -> f32 {
+        c.x * self.spectra[0].eval(lambda)
+            + c.y * self.spectra[1].eval(lambda)
+            + c.z * self.spectra[2].eval(lambda)
+    }
+
+    /// M(T): the XYZ of `T · spectrum(c)` is `M(T) · c`. Its column k is `XYZ(T · B_k)`.
+    #[inline]
+    pub fn xyz_matrix(&self, t: &Smooth) -> Mat3 {
+        let mut cols = [Vec3::ZERO; 3];
+        for (ti, wk) in t.0.iter().zip(&self.weighted) {
+            cols[0] += *ti * wk[0];
+            cols[1] += *ti * wk[1];
+            cols[2] += *ti * wk[2];
+        }
+        Mat3::from_cols(cols[0], cols[1], cols[2])
+    }
+}
+
+/// An environment map ready to render: texels scaled by the strength, the rotation, and the
+/// sampling CDFs.
+#[derive(Debug)]
+pub struct Environment {
+    width: usize,
+    height: usize,
+    /// Linear Rec. 709 radiance per texel (≥ 0), row-major from the top.
+    texels: Vec<Vec3>,
+    cos_a: f32,
+    sin_a: f32,
+    /// Cumulative row weights Σ_i Y_ij Ω_j, normalised; last = 1.
+    row_cdf: Vec<f32>,
+    /// Per row, cumulative column weights Y_ij, normalised; last of each row = 1.
+    col_cdf: Vec<f32>,
+    /// Σ Y Ω over the map: the luminance the map sends onto a point from all directions.
+    total: f32,
+}
+
+impl Environment {
+    /// A map of `width` × `height` linear Rec. 709 texels (row-major from the top) times
+    /// `strength`, turned by `rotation_deg` about +y. Negative channels (out of the sRGB
+    /// gamut) are clamped to zero, so every texel's spectrum is non-negative.
+    pub fn new(
+        width: usize,
+        height: usize,
+        texels: &[Vec3],
+        strength: f32,
+        rotation_deg: f32,
+    ) -> Result<Environment, EnvironmentError> {
+        if width == 0
+            || height == 0
+            || width > MAX_ENVIRONMENT_WIDTH
+            || height > MAX_ENVIRONMENT_HEIGHT
+            || texels.len() != width * height
+        {
+            return Err(EnvironmentError::Size(width, height));
+        }
+        let mut out = Vec::with_capacity(texels.len());
+        for (k, t) in texels.iter().enumerate() {
+            let (x, y) = (k % width, k / width);
+            if !t.is_finite() {
+                return Err(EnvironmentError::NotFinite(x, y));
+            }
+            let v = t.max(Vec3::ZERO) * strength;
+            if !v.is_finite() || v.max_element() > MAX_RADIANCE {
+                return Err(EnvironmentError::TooBright(
+                    x,
+                    y,
+                    t.max_element() * strength,
+                ));
+            }
+            out.push(v);
+        }
+        // Sampling weights in f64: a 16384 × 8192 map sums 1.3e8 terms.
+        let mut row_w = vec![0.0f64; height];
+        let mut col_cdf = vec![0.0f32; width * height];
+        for (j, rw) in row_w.iter_mut().enumerate() {
+            let row = &out[j * width..(j + 1) * width];
+            let sum: f64 = row.iter().map(|t| LUMA.dot(*t) as f64).sum();
+            let mut acc = 0.0f64;
+            for (i, t) in row.iter().enumerate() {
+                acc += LUMA.dot(*t) as f64;
+                col_cdf[j * width + i] = if sum > 0.0 { (acc / sum) as f32 } else { 1.0 };
+            }
+            col_cdf[(j + 1) * width - 1] = 1.0;
+            *rw = sum * row_solid_angle(j, width, height);
+        }
+        let total: f64 = row_w.iter().sum();
+        let mut acc = 0.0f64;
+        let mut row_cdf: Vec<f32> = row_w
+            .iter()
+            .map(|w| {
+                acc += w;
+                if total > 0.0 {
+                    (acc / total) as f32
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        row_cdf[height - 1] = 1.0;
+        let a = rotation_deg.to_radians();
+        Ok(Environment {
+            width,
+            height,
+            texels: out,
+            cos_a: a.cos(),
+            sin_a: a.sin(),
+            row_cdf,
+            col_cdf,
+            total: total as f32,
+        })
+    }
+
+    /// A uniform map of radiance `rgb` (1×1).
+    pub fn uniform(rgb: Vec3) -> Result<Environment, EnvironmentError> {
+        Environment::new(1, 1, &[rgb], 1.0, 0.0)
+    }
+
+    /// Width and height in texels.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// Texel (x, y), scaled by the strength.
+    pub fn texel(&self, x: usize, y: usize) -> Vec3 {
+        self.texels[y * self.width + x]
+    }
+
+    /// World direction → map frame (turn by −α about +y).
+    #[inline]
+    fn to_map(&self, d: Vec3) -> Vec3 {
+        Vec3::new(
+            d.x * self.cos_a - d.z * self.sin_a,
+            d.y,
+            d.x * self.sin_a + d.z * self.cos_a,
+        )
+    }
+
+    /// Map frame → world direction (turn by +α about +y).
+    #[inline]
+    fn to_world(&self, l: Vec3) -> Vec3 {
+        Vec3::new(
+            l.x * self.cos_a + l.z * self.sin_a,
+            l.y,
+            -l.x * self.sin_a + l.z * self.cos_a,
+        )
+    }
+
+    /// The texel index a world direction sees (nearest lookup).
+    #[inline]
+    fn index(&self, d: Vec3) -> usize {
+        let l = self.to_map(d);
+        let u = 0.5 + l.x.atan2(-l.z) / (2.0 * PI);
+        let v = l.y.clamp(-1.0, 1.0).acos() / PI;
+        // `as usize` saturates (NaN → 0), so any direction gives a texel in the map.
+        let i = ((u * self.width as f32) as usize).min(self.width - 1);
+        let j = ((v * self.height as f32) as usize).min(self.height - 1);
+        j * self.width + i
+    }
+
+    /// Linear Rec. 709 radiance seen along world direction `d`.
+    #[inline]
+    pub fn rgb(&self, d: Vec3) -> Vec3 {
+        self.texels[self.index(d)]
+    }
+
+    /// The solid-angle pdf [`Environment::sample`] draws `d` with.
+    pub fn pdf(&self, d: Vec3) -> f32 {
+        if self.total <= 0.0 {
+            return 0.0;
+        }
+        LUMA.dot(self.rgb(d)) / self.total
+    }
+
+    /// Whether the map is black (nothing to sample).
+    pub fn is_black(&self) -> bool {
+        self.total <= 0.0
+    }
+
+    /// A direction drawn in proportion to luminance, for uniform numbers `u`: the world
+    /// direction, the texel's radiance and the solid-angle pdf. `None` for a black map.
+    #[inline]
+    pub fn sample(&self, u: [f32; 4]) -> Option<(Vec3, Vec3, f32)> {
+        if self.total <= 0.0 {
+            return None;
+        }
+        // First bin whose CDF exceeds u: never a bin of zero weight.
+        let j = self
+            .row_cdf
+            .partition_point(|&c| c <= u[0])
+            .min(self.height - 1);
+        let row = &self.col_cdf[j * self.width..(j + 1) * self.width];
+        let i = row.partition_point(|&c| c <= u[1]).min(self.width - 1);
+        let rgb = self.texels[j * self.width + i];
+        let y = LUMA.dot(rgb);
+        if y <= 0.0 {
+            return None;
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        let phi = 2.0 * PI * ((i as f32 + u[2]) / w - 0.5);
+        let (c0, c1) = ((PI * j as f32 / h).cos(), (PI * (j + 1) as f32 / h).cos());
+        let cos_t = c0 - u[3] * (c0 - c1);
+        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+        let l = Vec3::new(sin_t * phi.sin(), cos_t, -sin_t * phi.cos());
+        Some((self.to_world(l), rgb, y / self.total))
+    }
+}
+
+/// Solid angle of one texel in row `j`.
+fn row_solid_angle(j: usize, width: usize, height: usize) -> f64 {
+    let t = |j: usize| std::f64::consts::PI * j as f64 / height as f64;
+    2.0 * std::f64::consts::PI / width as f64 * (t(j).cos() - t(j + 1).cos())
+}
+
+/// Reads an equirectangular OpenEXR map: its first layer with R, G and B channels, at most
+/// [`MAX_ENVIRONMENT_BYTES`] and [`MAX_ENVIRONMENT_WIDTH`] × [`MAX_ENVIRONMENT_HEIGHT`]. The
+/// header is read and checked before any pixel is decoded, so a hostile header cannot make
+/// the decoder allocate a huge image.
+pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<Vec3>), EnvironmentError> {
+    use exr::prelude::*;
+    let file = open_regular(path, MAX_ENVIRONMENT_BYTES, "environment map")?;
+    let mut reader = BufReader::new(file);
+    let exr_err = |e: exr::error::Error| EnvironmentError::Exr(e.to_string());
+    let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false).map_err(exr_err)?;
+    for h in &meta.headers {
+        let (w, ht) = (h.layer_size.0, h.layer_size.1);
+        if w == 0 || ht == 0 || w > MAX_ENVIRONMENT_WIDTH || ht > MAX_ENVIRONMENT_HEIGHT {
+            return Err(EnvironmentError::Size(w, ht));
+        }
+    }
+    reader
+        .rewind()
+        .map_err(|e| EnvironmentError::Input(e.into()))?;
+    // The decoder is third-party code fed a user's bytes: a panic inside it becomes an
+    // error, never a crash.
+    let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(move || {
+        read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .specific_channels()
+            .required("R")
+            .required("G")
+            .required("B")
+            .collect_pixels(
+                |size: Vec2<usize>, _| (size.0, size.1, vec![Vec3::ZERO; size.0 * size.1]),
+                |img: &mut (usize, usize, Vec<Vec3>),
+                 p: Vec2<usize>,
+                 (r, g, b): (f32, f32, f32)| {
+                    let w = img.0;
+                    if let Some(t) = img.2.get_mut(p.1 * w + p.0) {
+                        *t = Vec3::new(r, g, b);
+                    }
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .non_parallel()
+            .from_buffered(reader)
+    }))
+    .map_err(|_| EnvironmentError::Exr("the decoder failed".into()))?
+    .map_err(exr_err)?;
+    let (w, h, texels) = decoded.layer_data.channel_data.pixels;
+    if w == 0 || h == 0 || w > MAX_ENVIRONMENT_WIDTH || h > MAX_ENVIRONMENT_HEIGHT {
+        return Err(EnvironmentError::Size(w, h));
+    }
+    Ok((w, h, texels))
+}
+
+/// A built-in map by name.
+pub fn builtin(name: &str) -> Result<(usize, usize, Vec<Vec3>), EnvironmentError> {
+    match name {
+        "studio" => Ok(studio()),
+        _ => Err(EnvironmentError::UnknownBuiltin(name.to_string())),
+    }
+}
+
+/// A soft box: a rectangle in (azimuth, elevation), degrees, with edges that fall off over
+/// `soft` degrees (smooth-step), of radiance `radiance` (neutral: r = g = b).
+struct SoftBox {
+    azimuth: f32,
+    elevation: f32,
+    half_width: f32,
+    half_height: f32,
+    soft: f32,
+    radiance: f32,
+}
+
+/// The built-in photo studio, in the map frame (azimuth 0 = +z, the side the default camera
+/// stands on; 90° = +x; elevation 90° = +y): a large key box above the front, two tall strip
+/// lights at the sides, a small kicker behind, and a dim vertical gradient from a dark floor
+/// (0.01) through the horizon (0.03) to a grey ceiling (0.08). Neutral grey throughout, so
+/// the colour in a render is the gem's own.
+pub fn studio() -> (usize, usize, Vec<Vec3>) {
+    const BOXES: [SoftBox; 4] = [
+        SoftBox {
+            azimuth: 0.0,
+            elevation: 50.0,
+            half_width: 30.0,
+            half_height: 14.0,
+            soft: 4.0,
+            radiance: 6.0,
+        },
+        SoftBox {
+            azimuth: 100.0,
+            elevation: 10.0,
+            half_width: 5.0,
+            half_height: 35.0,
+            soft: 2.0,
+            radiance: 4.0,
+        },
+        SoftBox {
+            azimuth: -100.0,
+            elevation: 10.0,
+            half_width: 5.0,
+            half_height: 35.0,
+            soft: 2.0,
+            radiance: 4.0,
+        },
+        SoftBox {
+            azimuth: 180.0,
+            elevation: 25.0,
+            half_width: 18.0,
+            half_height: 8.0,
+            soft: 3.0,
+            radiance: 2.0,
+        },
+    ];
+    let (w, h) = STUDIO_SIZE;
+    let mut texels = Vec::with_capacity(w * h);
+    for j in 0..h {
+        // Texel centre: v = (j + ½)/H → elevation 90° − 180° v.
+        let elevation = 90.0 - 180.0 * (j as f32 + 0.5) / h as f32;
+        let s = elevation.to_radians().sin();
+        let gradient = if s >= 0.0 {
+            0.03 + 0.05 * s
+        } else {
+            0.03 + 0.02 * s
+        };
+        for i in 0..w {
+            // u = (i + ½)/W; azimuth from +z toward +x: φ = 360° (u − ½) is measured from
+            // −z, so the azimuth from +z is φ + 180°.
+            let phi = 360.0 * ((i as f32 + 0.5) / w as f32 - 0.5);
+            let azimuth = phi + 180.0;
+            let mut v = gradient;
+            for b in &BOXES {
+                let da = (azimuth - b.azimuth + 540.0).rem_euclid(360.0) - 180.0;
+                let de = elevation - b.elevation;
+                let edge =
+                    |d: f32, half: f32| smoothstep(((half - d.abs()) / b.soft).clamp(0.0, 1.0));
+                v += b.radiance * edge(da, b.half_width) * edge(de, b.half_height);
+            }
+            texels.push(Vec3::splat(v));
+        }
+    }
+    (w, h, texels)
+}
+
+fn smoothstep(t: f32) -> f32 {
+    t * t * (3.0 - 2.0 * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::colour::{xyz_smooth, xyz_to_linear_srgb};
+
+    #[test]
+    fn bases_are_non_negative_and_map_to_the_unit_vectors() {
+        let (_, a_inv) = bump_mix();
+        for row in a_inv {
+            for v in row {
+                assert!(v >= 0.0, "A⁻¹ has a negative entry {v}: {a_inv:?}");
+            }
+        }
+        let b = basis();
+        for (k, s) in b.spectra.iter().enumerate() {
+            assert!(s.0.iter().all(|&v| v >= 0.0));
+            let rgb = xyz_to_linear_srgb(xyz_smooth(s));
+            let want = Vec3::from_array(std::array::from_fn(|i| (i == k) as u8 as f32));
+            assert!((rgb - want).abs().max_element() < 1e-4, "B_{k}: {rgb}");
+        }
+    }
+}
