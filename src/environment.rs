@@ -539,6 +539,64 @@ mod tests {
     use super::*;
     use crate::colour::{xyz_smooth, xyz_to_linear_srgb};
 
+    /// A map with a bright spot and a dark band, turned by 30°.
+    fn spotty() -> Environment {
+        let (w, h) = (24, 12);
+        let texels: Vec<Vec3> = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                match (x, y) {
+                    (5, 3) => Vec3::new(50.0, 20.0, 5.0),
+                    (_, 9) => Vec3::ZERO,
+                    _ => Vec3::new(0.1 + 0.01 * x as f32, 0.2, 0.05 * y as f32),
+                }
+            })
+            .collect();
+        Environment::new(w, h, &texels, 1.5, 30.0).unwrap()
+    }
+
+    #[test]
+    fn sampling_matches_the_lookup_and_its_pdf() {
+        let env = spotty();
+        // Halton-like numbers: deterministic, well spread.
+        let n = 200_000;
+        let (mut inv_pdf, mut same) = (0.0f64, 0);
+        for k in 0..n {
+            let u = [
+                crate::sampler::radical_inverse2(k as u32),
+                (k as f64 * 0.618_034).fract() as f32,
+                (k as f64 * 0.754_877_7).fract() as f32,
+                (k as f64 * 0.569_840_3).fract() as f32,
+            ];
+            let (d, rgb, pdf) = env.sample(u).unwrap();
+            assert!((d.length() - 1.0).abs() < 1e-4);
+            assert!(pdf > 0.0 && rgb != Vec3::ZERO, "a black texel was drawn");
+            if env.rgb(d) == rgb {
+                same += 1;
+                assert!((env.pdf(d) - pdf).abs() <= 1e-6 * pdf);
+            }
+            inv_pdf += 1.0 / pdf as f64;
+        }
+        // Every drawn direction looks up the texel it was drawn from (but for rounding on a
+        // texel edge), and E[1/p] over the non-black texels is their solid angle: the sphere
+        // minus row 9, Ω = 2π (cos θ_9 − cos θ_10).
+        assert!(same as f64 > 0.999 * n as f64, "{same} of {n}");
+        let t = |j: f64| (std::f64::consts::PI * j / 12.0).cos();
+        let want = 4.0 * std::f64::consts::PI - 2.0 * std::f64::consts::PI * (t(9.0) - t(10.0));
+        let got = inv_pdf / n as f64;
+        assert!((got - want).abs() < 0.01 * want, "{got} vs {want}");
+    }
+
+    #[test]
+    fn the_studio_is_deterministic_and_within_bounds() {
+        let (w, h, t) = studio();
+        assert_eq!((w, h), STUDIO_SIZE);
+        assert_eq!(t, studio().2);
+        let max = t.iter().map(|v| v.max_element()).fold(0.0, f32::max);
+        let min = t.iter().map(|v| v.min_element()).fold(f32::MAX, f32::min);
+        assert!(min > 0.0 && max <= 6.1, "{min} {max}");
+    }
+
     #[test]
     fn bases_are_non_negative_and_map_to_the_unit_vectors() {
         let (_, a_inv) = bump_mix();

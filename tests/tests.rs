@@ -5,6 +5,7 @@ mod util;
 mod animation;
 mod colour;
 mod dispersion;
+mod environment;
 mod farm;
 mod hostile;
 mod optics;
