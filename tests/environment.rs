@@ -217,6 +217,32 @@ fn the_builtin_studio_lights_a_plane_and_renders_the_same_twice() {
     assert!((centre - Vec3::splat(centre.y)).abs().max_element() < 0.1 * centre.y);
 }
 
+#[test]
+fn a_dispersive_gem_under_the_studio_splits_and_shows_colour() {
+    let gems = r#"gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))],"#;
+    let s = seq(
+        r#"Builtin(name: "studio")"#,
+        Vec3::new(0.0, 2.6, 1.75),
+        Vec3::new(0.0, -0.05, 0.0),
+        Vec3::Y,
+        22.0,
+        gems,
+    );
+    let (film, rec) = render(&s, 0);
+    assert!(rec.counters.splits > 0 && rec.counters.mono_rays > 0);
+    assert!(film.rgba.iter().all(|p| p.iter().all(|v| v.is_finite())));
+    // The studio is neutral grey, so any colour is fire.
+    let coloured = film
+        .rgba
+        .iter()
+        .filter(|p| {
+            let c = rgb(**p);
+            c.max_element() > 0.05 && c.max_element() > 1.3 * c.min_element()
+        })
+        .count();
+    assert!(coloured > 0, "no fire");
+}
+
 /// Runs `gemfire check` on `ron` written into `dir`: (exit code, stderr).
 fn check(dir: &Path, ron: &str) -> (i32, String) {
     std::fs::write(dir.join("seq.ron"), ron).unwrap();
@@ -243,6 +269,8 @@ fn bad_environments_exit_2_naming_the_field() {
         .success());
     std::fs::create_dir(d.join("dir.exr")).unwrap();
     write_map(&d.join("ok.exr"), 4, 2, |_, _| Vec3::ONE);
+    // One texel wider than the limit: refused from the header, before decoding.
+    write_map(&d.join("wide.exr"), 16385, 1, |_, _| Vec3::ONE);
     write_map(&d.join("nan.exr"), 4, 2, |x, _| {
         Vec3::splat(if x == 1 { f32::NAN } else { 1.0 })
     });
@@ -257,6 +285,7 @@ fn bad_environments_exit_2_naming_the_field() {
         (with(r#"File(path: "fifo.exr")"#, ""), "environment.path"),
         (with(r#"File(path: "dir.exr")"#, ""), "environment.path"),
         (with(r#"File(path: "nan.exr")"#, ""), "environment.path"),
+        (with(r#"File(path: "wide.exr")"#, ""), "16385x1"),
         (with(r#"Builtin(name: "garage")"#, ""), "environment.name"),
         (
             with(r#"File(path: "ok.exr", strength: -1.0)"#, ""),
