@@ -286,11 +286,6 @@ impl Environment {
         })
     }
 
-    /// A uniform map of radiance `rgb` (1×1).
-    pub fn uniform(rgb: Vec3) -> Result<Environment, EnvironmentError> {
-        Environment::new(1, 1, &[rgb], 1.0, 0.0)
-    }
-
     /// Width and height in texels.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)

@@ -8,6 +8,7 @@
 //! - [`spectrum`]: composite spectra and their algebra;
 //! - [`colour`]: spectra to CIE XYZ and linear sRGB;
 //! - [`illuminant`]: built-in and user light spectra;
+//! - [`environment`]: HDR environment maps (studio light) and RGB → spectrum bases;
 //! - [`dispersion`]: refractive index laws and material presets;
 //! - [`optics`]: reflection, refraction, Fresnel;
 //! - [`data`]: the embedded reference tables.
