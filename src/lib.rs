@@ -8,6 +8,7 @@
 //! - [`spectrum`]: composite spectra and their algebra;
 //! - [`colour`]: spectra to CIE XYZ and linear sRGB;
 //! - [`illuminant`]: built-in and user light spectra;
+//! - [`environment`]: HDR environment maps (studio light) and RGB → spectrum bases;
 //! - [`dispersion`]: refractive index laws and material presets;
 //! - [`optics`]: reflection, refraction, Fresnel;
 //! - [`data`]: the embedded reference tables.
@@ -22,6 +23,7 @@ pub mod crystals;
 pub mod cuts;
 pub mod data;
 pub mod dispersion;
+pub mod environment;
 pub mod film;
 pub mod frame_scene;
 pub mod frames;

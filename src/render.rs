@@ -249,7 +249,8 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
         &scene.background,
         w as f32 / h as f32,
         hooks.stop,
-    )?;
+    )?
+    .with_environment(scene.environment.clone());
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (mut film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;

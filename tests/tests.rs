@@ -7,6 +7,7 @@ mod asc;
 mod colour;
 mod compositing;
 mod dispersion;
+mod environment;
 mod farm;
 mod forms;
 mod hostile;
