@@ -8,11 +8,11 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
 
-use gemfire::animation::run_systems;
-use gemfire::frame_scene::extract;
 use gemfire::render::render_one;
-use gemfire::resolve::{resolve, Scene};
-use gemfire::sequence::{parse, IndexSpec, MaterialSpec, DEFAULT_SEQUENCE};
+use gemfire::scene::animation::run_systems;
+use gemfire::scene::resolve::{resolve, Scene};
+use gemfire::scene::sequence::{parse, IndexSpec, MaterialSpec, DEFAULT_SEQUENCE};
+use gemfire::trace::frame_scene::extract;
 
 /// The default turntable at 160×90 with `wavelengths` per split; `None` replaces the
 /// diamond's Sellmeier law by its constant n_D (a regular, non-dispersive tracer).

@@ -5,10 +5,10 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use gemfire::colour::{xyz, xyz_smooth};
-use gemfire::dispersion::preset;
-use gemfire::illuminant;
-use gemfire::spectrum::{Smooth, Spectrum};
+use gemfire::spectral::colour::{xyz, xyz_smooth};
+use gemfire::spectral::dispersion::preset;
+use gemfire::spectral::illuminant;
+use gemfire::spectral::spectrum::{Smooth, Spectrum};
 
 fn spectral(c: &mut Criterion) {
     let d65 = illuminant::d65();

@@ -3,45 +3,27 @@
 //! It follows Sun, Fracchia, Drew and Calvert, "Rendering light dispersion with a composite
 //! spectral model": a Whitted-style tracer whose white rays split once, on first entering a
 //! dispersive object, into monochromatic rays, over spectra made of a smooth sampled part
-//! plus spikes. One module per concept:
+//! plus spikes. The crate is grouped by concept, each folder's `mod.rs` saying what lives
+//! there and what it may use:
 //!
-//! - [`spectrum`]: composite spectra and their algebra;
-//! - [`colour`]: spectra to CIE XYZ and linear sRGB;
-//! - [`illuminant`]: built-in and user light spectra;
-//! - [`environment`]: HDR environment maps (studio light) and RGB → spectrum bases;
-//! - [`dispersion`]: refractive index laws and material presets;
-//! - [`optics`]: reflection, refraction, Fresnel;
-//! - [`data`]: the embedded reference tables.
+//! - [`spectral`]: composite spectra, CIE colour, light spectra, index laws, Fresnel, the
+//!   embedded reference tables;
+//! - [`scene`]: the sequence file, its bounds and checks, the ECS components and the
+//!   animation systems;
+//! - [`shapes`]: built-in solids, the brilliant, the cut library, crystal forms, OBJ and
+//!   GemCAD meshes;
+//! - [`trace`]: the flat frame scene, the sampler, the environment and the tracer;
+//! - [`output`]: film and EXR, statistics, previews, sheets, heat maps, progress lines;
+//! - at the top, the run itself: [`render`] (the frame loop), [`frames`] (frame lists and
+//!   farm shards) and [`input`] (safe reading of user files).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod animation;
-pub mod asc;
-pub mod colour;
-pub mod components;
-pub mod crystals;
-pub mod cuts;
-pub mod data;
-pub mod dispersion;
-pub mod environment;
-pub mod film;
-pub mod frame_scene;
 pub mod frames;
-pub mod illuminant;
 pub mod input;
-pub mod limits;
-pub mod materials_cmd;
-pub mod obj;
-pub mod optics;
-pub mod preview;
-pub mod progress;
-pub mod provenance;
+pub mod output;
 pub mod render;
-pub mod report;
-pub mod resolve;
-pub mod sampler;
-pub mod sequence;
+pub mod scene;
 pub mod shapes;
-pub mod spectrum;
-pub mod stats;
-pub mod tracer;
+pub mod spectral;
+pub mod trace;

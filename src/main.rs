@@ -12,11 +12,13 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 
 use gemfire::frames::{frame_range, parse_frame_list, parse_shard, shard};
-use gemfire::materials_cmd::{materials_table, Format};
+use gemfire::output::materials::{materials_table, Format};
+use gemfire::output::{report, stats};
 use gemfire::render::{run, RunOptions};
-use gemfire::resolve::resolve;
-use gemfire::sequence::{self, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE};
-use gemfire::{report, stats};
+use gemfire::scene::resolve::resolve;
+use gemfire::scene::sequence::{
+    self, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE,
+};
 
 #[derive(Parser)]
 #[command(
@@ -269,7 +271,10 @@ fn render(args: RenderArgs) -> ExitCode {
         Ok(_) => ExitCode::SUCCESS,
         // Timestamped like every line of the render before it, for farm logs.
         Err(e) => {
-            eprintln!("{}", gemfire::progress::stamped(&format!("gemfire: {e}")));
+            eprintln!(
+                "{}",
+                gemfire::output::progress::stamped(&format!("gemfire: {e}"))
+            );
             ExitCode::from(e.exit_code())
         }
     }
@@ -329,8 +334,8 @@ fn main() -> ExitCode {
             exposure,
         } => {
             let out = output.unwrap_or_else(|| frame.with_extension("png"));
-            match gemfire::film::Film::read_exr(&frame) {
-                Ok(film) => match gemfire::preview::write_preview(&film, exposure, &out) {
+            match gemfire::output::film::Film::read_exr(&frame) {
+                Ok(film) => match gemfire::output::preview::write_preview(&film, exposure, &out) {
                     Ok(()) => ExitCode::SUCCESS,
                     Err(e) => fail(1, format!("{}: {e}", out.display())),
                 },

@@ -14,21 +14,21 @@ use glam::Vec3;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::animation::run_systems;
-use crate::colour::xyz_to_srgb_matrix;
-use crate::film::{
+use crate::output::film::{
     frame_file_name, is_stale_temp, is_temp_of, read_complete_frame, temp_path, write_synced, Film,
 };
-use crate::frame_scene::{extract_cancellable, FrameScene};
-use crate::preview::write_preview;
-use crate::progress::{self, stamped, FrameProgress};
-use crate::provenance::{settings_hash, Provenance};
-use crate::resolve::Scene;
-use crate::sampler::{radical_inverse2, Purpose, Sampler};
-use crate::sequence::TracerSettings;
-use crate::stats::{mrays, totals, upsert_record, Derived};
-use crate::stats::{Counters, FrameRecord};
-use crate::tracer::{Scratch, Tracer, NEVER};
+use crate::output::preview::write_preview;
+use crate::output::progress::{self, stamped, FrameProgress};
+use crate::output::provenance::{settings_hash, Provenance};
+use crate::output::stats::{mrays, totals, upsert_record, Derived};
+use crate::output::stats::{Counters, FrameRecord};
+use crate::scene::animation::run_systems;
+use crate::scene::resolve::Scene;
+use crate::scene::sequence::TracerSettings;
+use crate::spectral::colour::xyz_to_srgb_matrix;
+use crate::trace::frame_scene::{extract_cancellable, FrameScene};
+use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
+use crate::trace::tracer::{Scratch, Tracer, NEVER};
 
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;
@@ -256,7 +256,7 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     let (mut film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
     if scene.spec.output.clamp_gamut {
         for p in &mut film.rgba {
-            let c = crate::colour::clamp_to_gamut(Vec3::new(p[0], p[1], p[2]));
+            let c = crate::spectral::colour::clamp_to_gamut(Vec3::new(p[0], p[1], p[2]));
             [p[0], p[1], p[2]] = c.to_array();
         }
     }
@@ -501,7 +501,10 @@ pub fn run(
             );
             summary.skipped.push(*f);
         } else if let (false, Some(r)) = (opts.overwrite, why.reason()) {
-            eprintln!("{}", stamped(&format!("frame {f}: {r}; rendering it again")));
+            eprintln!(
+                "{}",
+                stamped(&format!("frame {f}: {r}; rendering it again"))
+            );
         }
     }
     let todo: Vec<u32> = plan.iter().filter(|p| p.1).map(|p| p.0).collect();

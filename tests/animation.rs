@@ -2,8 +2,8 @@
 
 use glam::{Quat, Vec3};
 
-use gemfire::animation::run_systems;
-use gemfire::components::{Camera, Name, Transform};
+use gemfire::scene::animation::run_systems;
+use gemfire::scene::components::{Camera, Name, Transform};
 
 use crate::util::scene;
 
@@ -20,13 +20,13 @@ fn seq(gem_anim: &str, camera_anim: &str) -> String {
     )
 }
 
-fn gem_at(s: &mut gemfire::resolve::Scene, frame: f32) -> Transform {
+fn gem_at(s: &mut gemfire::scene::resolve::Scene, frame: f32) -> Transform {
     run_systems(&mut s.world, frame);
     let mut q = s.world.query::<(&Name, &Transform)>();
     *q.iter().find(|(n, _)| n.0 == "g").unwrap().1
 }
 
-fn camera_at(s: &mut gemfire::resolve::Scene, frame: f32) -> Camera {
+fn camera_at(s: &mut gemfire::scene::resolve::Scene, frame: f32) -> Camera {
     run_systems(&mut s.world, frame);
     *s.world.query::<&Camera>().iter().next().unwrap()
 }

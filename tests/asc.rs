@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use gemfire::asc::{self, AscError};
+use gemfire::shapes::asc::{self, AscError};
 use gemfire::shapes::{gem_mesh, Brilliant, Mesh, Shape};
 
 fn design(name: &str) -> PathBuf {
@@ -228,8 +228,8 @@ fn asc_designs_in_a_sequence() {
         "{err}"
     );
     // The stone renders: its hull planes are kept, so rays inside find their exits.
-    let spec = gemfire::sequence::load(&dir.path().join("ok.ron")).unwrap();
-    let mut scene = gemfire::resolve::resolve(spec, "ok.ron", dir.path()).unwrap();
+    let spec = gemfire::scene::sequence::load(&dir.path().join("ok.ron")).unwrap();
+    let mut scene = gemfire::scene::resolve::resolve(spec, "ok.ron", dir.path()).unwrap();
     let (film, rec) =
         gemfire::render::render_one(&mut scene, 0, gemfire::render::Hooks::none()).unwrap();
     assert!(rec.counters.splits > 0);

@@ -3,9 +3,9 @@
 
 use glam::Vec3;
 
-use gemfire::colour::{chromaticity, xyz, xyz_to_linear_srgb};
-use gemfire::illuminant;
-use gemfire::spectrum::Spectrum;
+use gemfire::spectral::colour::{chromaticity, xyz, xyz_to_linear_srgb};
+use gemfire::spectral::illuminant;
+use gemfire::spectral::spectrum::Spectrum;
 
 use crate::util::{close, col, oracle};
 
@@ -139,7 +139,7 @@ fn mercury_has_its_five_strong_lines() {
     let line_y: f32 = s
         .spikes()
         .iter()
-        .map(|sp| sp.weight * gemfire::colour::cmf(sp.lambda).y)
+        .map(|sp| sp.weight * gemfire::spectral::colour::cmf(sp.lambda).y)
         .sum();
     assert!(line_y > 0.6 * xyz(&s).y, "{line_y} of {}", xyz(&s).y);
 }
@@ -152,7 +152,7 @@ fn the_srgb_matrix_is_the_derived_one() {
         .find(|r| r[0].starts_with("XYZ_to_linear_sRGB DERIVED"))
         .unwrap();
     for (k, want) in r[1..10].iter().enumerate() {
-        let got = gemfire::colour::XYZ_TO_LINEAR_SRGB[k / 3][k % 3];
+        let got = gemfire::spectral::colour::XYZ_TO_LINEAR_SRGB[k / 3][k % 3];
         close(got, want.parse().unwrap(), 1e-10, "XYZ→sRGB entry");
     }
 }

@@ -20,7 +20,7 @@ const TWO: &str = r#"(name: "two", output: (resolution: (40, 20)), tracer: (spp:
 fn z_is_the_camera_distance_and_id_tells_objects_from_background() {
     let (film, _) = render(TWO, 0);
     let s = scene(TWO);
-    let fs = gemfire::frame_scene::extract(&s.world, &s.background, 2.0);
+    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 2.0);
     let c = fs.camera;
     let (w, h) = (film.width, film.height);
     let (mut seen, mut checked) = ([0usize; 4], 0);
@@ -78,7 +78,7 @@ fn clamp_gamut_removes_negative_components_and_keeps_luminance() {
     }
     // In-gamut colours are left alone.
     let grey = Vec3::new(0.2, 0.3, 0.4);
-    assert_eq!(gemfire::colour::clamp_to_gamut(grey), grey);
+    assert_eq!(gemfire::spectral::colour::clamp_to_gamut(grey), grey);
 }
 
 #[test]
@@ -114,7 +114,7 @@ fn frames_carry_z_id_and_the_gemfire_layer_and_clamp_is_a_setting() {
     ] {
         assert!(names.iter().any(|x| x == n), "{n} in {names:?}");
     }
-    let film = gemfire::film::Film::read_exr(&path).unwrap();
+    let film = gemfire::output::film::Film::read_exr(&path).unwrap();
     assert!(film.id.contains(&2.0) && film.depth.iter().any(|&z| z > 4.0));
     // --clamp-gamut changes the settings hash: the frame is rendered again.
     let o = gemfire(&[

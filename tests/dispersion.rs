@@ -1,7 +1,7 @@
 //! Index laws and presets against tests/data/dispersion_fraunhofer.csv (n at B C D F G,
 //! V_D and DISP evaluated in float64 from the measured Sellmeier data).
 
-use gemfire::dispersion::{
+use gemfire::spectral::dispersion::{
     abbe_to_cauchy, constants, preset, presets, DispersionError, IndexModel, FRAUNHOFER,
 };
 
@@ -142,7 +142,9 @@ fn invalid_index_models_are_typed_errors() {
     for p in presets() {
         p.model.validate(p.valid_nm).unwrap();
         // Every preset is usable wherever rays are traced, its data range or not.
-        p.model.validate(gemfire::dispersion::CHECK_NM).unwrap();
+        p.model
+            .validate(gemfire::spectral::dispersion::CHECK_NM)
+            .unwrap();
     }
     let msg = IndexModel::Constant(0.9)
         .validate(vis)
@@ -154,17 +156,17 @@ fn invalid_index_models_are_typed_errors() {
 #[test]
 fn outside_range_use_warns_once() {
     let p = preset("rutile").unwrap();
-    assert!(gemfire::dispersion::warn_outside_range(
+    assert!(gemfire::spectral::dispersion::warn_outside_range(
         "rutile-test",
         p.valid_nm,
         (380.0, 780.0)
     ));
-    assert!(!gemfire::dispersion::warn_outside_range(
+    assert!(!gemfire::spectral::dispersion::warn_outside_range(
         "rutile-test",
         p.valid_nm,
         (380.0, 780.0)
     ));
-    assert!(!gemfire::dispersion::warn_outside_range(
+    assert!(!gemfire::spectral::dispersion::warn_outside_range(
         "n-bk7-test",
         preset("n-bk7").unwrap().valid_nm,
         (380.0, 780.0)
@@ -182,7 +184,7 @@ fn materials_command_prints_csv_with_the_exact_header() {
         .clone()
         .find(|l| l.starts_with("diamond,"))
         .expect("diamond row");
-    let f = gemfire::data::split_csv(diamond);
+    let f = gemfire::spectral::data::split_csv(diamond);
     assert_eq!(f.len(), 9);
     close(f[4].parse().unwrap(), 2.417259, 1e-6, "diamond n_D");
     close(f[7].parse().unwrap(), 55.269, 1e-3, "diamond V_D");

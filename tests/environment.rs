@@ -5,8 +5,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use gemfire::colour::{xyz_smooth, xyz_to_linear_srgb};
-use gemfire::environment::basis;
+use gemfire::spectral::colour::{xyz_smooth, xyz_to_linear_srgb};
+use gemfire::trace::environment::basis;
 use glam::Vec3;
 
 use crate::util::{render, tempdir};

@@ -264,7 +264,7 @@ fn sigterm_during_a_frame_exits_143_and_leaves_no_temporary_file() {
     );
     assert!(names.len() < 12, "it stopped part-way: {names:?}");
     for n in &names {
-        assert!(gemfire::film::is_complete_frame(
+        assert!(gemfire::output::film::is_complete_frame(
             &Path::new(&out).join(n),
             200,
             150
@@ -294,13 +294,13 @@ fn a_sigkilled_run_leaves_only_complete_frames_and_the_next_run_finishes() {
     child.wait().unwrap();
     let fake_tmp = Path::new(&out).join(format!(
         ".farm.0004.exr.{}.{}.tmp",
-        gemfire::film::host_name(),
+        gemfire::output::film::host_name(),
         child.id()
     ));
     std::fs::write(&fake_tmp, b"half a frame").unwrap();
     for n in exr_names(&out).iter().filter(|n| n.ends_with(".exr")) {
         assert!(
-            gemfire::film::is_complete_frame(&Path::new(&out).join(n), 200, 150),
+            gemfire::output::film::is_complete_frame(&Path::new(&out).join(n), 200, 150),
             "{n}"
         );
     }

@@ -69,7 +69,7 @@ fn shape(ron: &str) -> Shape {
         "(name: \"t\", camera: (position: (0.0, 0.0, 3.0)), \
          gems: [(shape: {ron}, material: Mirror())])"
     );
-    gemfire::sequence::parse(&text, "<test>")
+    gemfire::scene::sequence::parse(&text, "<test>")
         .unwrap_or_else(|e| panic!("{e}"))
         .gems
         .remove(0)

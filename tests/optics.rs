@@ -3,8 +3,8 @@
 
 use glam::{Vec2, Vec3};
 
-use gemfire::dispersion::preset;
-use gemfire::optics::{critical_angle, fresnel_dielectric, reflect, refract};
+use gemfire::spectral::dispersion::preset;
+use gemfire::spectral::optics::{critical_angle, fresnel_dielectric, reflect, refract};
 
 use crate::util::{close, col, oracle};
 

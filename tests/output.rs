@@ -1,7 +1,7 @@
 //! What a render leaves on disk: EXR frames with the right channels, one statistics line
 //! per frame with every key, and a plain log line per frame when stderr is not a terminal.
 
-use gemfire::film::{frame_file_name, Film};
+use gemfire::output::film::{frame_file_name, Film};
 
 use crate::util::{gemfire, tempdir};
 

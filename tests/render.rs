@@ -2,8 +2,8 @@
 //! tracer: white-point chromaticities, the sodium D-line chromaticity, the two-interface
 //! transmittance of a slab, and bit-identity across thread counts.
 
-use gemfire::colour::{chromaticity, xyz};
-use gemfire::illuminant;
+use gemfire::spectral::colour::{chromaticity, xyz};
+use gemfire::spectral::illuminant;
 
 use crate::util::{render, scene, xy_of_rgb};
 
@@ -107,7 +107,7 @@ fn brilliant_scene(index: &str) -> String {
 
 /// Share of lit gem pixels whose chromaticity is at least `min` from D65's, and the
 /// largest distance.
-fn chroma_share(film: &gemfire::film::Film, min: f32) -> (f32, f32, usize) {
+fn chroma_share(film: &gemfire::output::film::Film, min: f32) -> (f32, f32, usize) {
     let d65 = chromaticity(xyz(&illuminant::d65()));
     let (mut lit, mut coloured, mut max) = (0, 0, 0.0f32);
     for p in &film.rgba {
@@ -234,15 +234,15 @@ fn thin_lens_rays_of_a_pixel_meet_on_the_focus_plane() {
             camera: (position: (0, 1, 6), target: (0, 0, 0), aperture: 0.2, focus_distance: 4.0),
             gems: [(shape: Cube(), material: Diffuse(albedo: Constant(0.5)))])"#,
     );
-    let fs = gemfire::frame_scene::extract(&s.world, &s.background, 40.0 / 30.0);
+    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 40.0 / 30.0);
     let settings = s.spec.tracer.clone();
-    let tracer = gemfire::tracer::Tracer::new(&fs, &settings);
+    let tracer = gemfire::trace::tracer::Tracer::new(&fs, &settings);
     let c = fs.camera;
     for (px, py) in [(20.5f32, 15.5f32), (3.2, 27.9), (38.0, 1.0)] {
         let mut points = Vec::new();
         let mut origins = Vec::new();
         for k in 0..16 {
-            let sampler = gemfire::sampler::Sampler::new(0, 0, (px * 100.0) as u32, k);
+            let sampler = gemfire::trace::sampler::Sampler::new(0, 0, (px * 100.0) as u32, k);
             let (o, d) = tracer.camera_ray(px, py, 40, 30, &sampler);
             // Intersect with the plane at focus distance along the view axis.
             let t = (c.focus - (o - c.origin).dot(c.forward)) / d.dot(c.forward);

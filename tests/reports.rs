@@ -133,7 +133,8 @@ fn a_sheet_shows_one_sequence() {
     // Frames without the header attribute go by their file-name prefix.
     let old = d.path().join("old");
     std::fs::create_dir(&old).unwrap();
-    let mut film = gemfire::film::Film::read_exr(&Path::new(&out).join("beta.0001.exr")).unwrap();
+    let mut film =
+        gemfire::output::film::Film::read_exr(&Path::new(&out).join("beta.0001.exr")).unwrap();
     film.provenance = None;
     std::fs::write(old.join("legacy_0003.exr"), film.encode_exr().unwrap()).unwrap();
     let (code, _, err) = run(&["sheet", old.to_str().unwrap(), "-o", s]);

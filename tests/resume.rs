@@ -120,7 +120,7 @@ fn a_frame_of_another_sequence_or_without_attributes_is_replaced() {
 
     // A frame written without gemfire's attributes (an older gemfire) counts as changed.
     let path = out.join("resume.0001.exr");
-    let mut film = gemfire::film::Film::read_exr(&path).unwrap();
+    let mut film = gemfire::output::film::Film::read_exr(&path).unwrap();
     film.provenance = None;
     std::fs::write(&path, film.encode_exr().unwrap()).unwrap();
     let (_, _, err) = run(&file, &out, &[]);

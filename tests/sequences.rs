@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use gemfire::sequence::{parse, to_ron};
+use gemfire::scene::sequence::{parse, to_ron};
 
 use crate::util::{gemfire, scene, tempdir};
 
@@ -69,7 +69,7 @@ fn the_default_sequence_is_the_turntable_file() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences/turntable.ron"),
     )
     .unwrap();
-    assert_eq!(gemfire::sequence::DEFAULT_SEQUENCE, file);
+    assert_eq!(gemfire::scene::sequence::DEFAULT_SEQUENCE, file);
 }
 
 /// Writes `text` to a file, runs `gemfire render` on it into a fresh directory and returns
@@ -262,7 +262,7 @@ fn obj_meshes_load_with_their_faces_and_report_bad_lines() {
         "# a tetrahedron\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2/1 3/1 4/1\n",
     )
     .unwrap();
-    let m = gemfire::obj::load_obj(&obj).unwrap();
+    let m = gemfire::shapes::obj::load_obj(&obj).unwrap();
     assert_eq!(m.triangles.len(), 4);
     assert!((m.volume() - 1.0 / 6.0).abs() < 1e-6, "outward-facing");
     let seq = GOOD.replace("Cube()", "Obj(path: \"tet.obj\")");

@@ -1,6 +1,6 @@
 //! The composite spectral algebra (paper §3, Eqs. 6–7).
 
-use gemfire::spectrum::{Smooth, Spectrum, SpectrumError, Spike};
+use gemfire::spectral::spectrum::{Smooth, Spectrum, SpectrumError, Spike};
 
 fn spike(lambda: f32, weight: f32) -> Spike {
     Spike { lambda, weight }

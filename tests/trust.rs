@@ -56,7 +56,7 @@ fn a_stale_statistics_temporary_is_removed() {
     // A pid above the kernel's maximum (2²² − 1 is the largest pid_max) never runs.
     let stale = Path::new(&out).join(format!(
         ".trust.stats.jsonl.{}.4194303.tmp",
-        gemfire::film::host_name()
+        gemfire::output::film::host_name()
     ));
     std::fs::write(&stale, b"{\"frame\":").unwrap();
     let (code, err) = render(&file, &out, &["--frames", "0"], &[]);
@@ -81,7 +81,7 @@ fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &
                 .map(|j| {
                     format!(
                         "({:.4}, 1.0)",
-                        400.0 + ((i * k + j) % gemfire::limits::MAX_LINES) as f32 * 1.25
+                        400.0 + ((i * k + j) % gemfire::scene::limits::MAX_LINES) as f32 * 1.25
                     )
                 })
                 .collect();
@@ -279,8 +279,11 @@ fn overflowing_light_yields_a_finite_film_and_counts_non_finite_samples() {
                   emission: (spectrum: D65, strength: Radiance(1.0)),
                   transform: (translation: (0, 0, -3)), target: (0, 0, 10))])"#;
     let mut s = crate::util::scene(seq);
-    for l in s.world.query_mut::<&mut gemfire::components::Light>() {
-        l.strength = gemfire::sequence::Strength::Radiance(1e38);
+    for l in s
+        .world
+        .query_mut::<&mut gemfire::scene::components::Light>()
+    {
+        l.strength = gemfire::scene::sequence::Strength::Radiance(1e38);
     }
     let (film, record) =
         gemfire::render::render_one(&mut s, 0, gemfire::render::Hooks::none()).unwrap();

@@ -12,10 +12,10 @@ pub fn oracle(name: &str) -> (Vec<String>, Vec<Vec<String>>) {
         .join(name);
     let text = std::fs::read_to_string(&path).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header = gemfire::data::split_csv(lines.next().unwrap());
+    let header = gemfire::spectral::data::split_csv(lines.next().unwrap());
     let rows = lines
         .filter(|l| !l.trim().is_empty())
-        .map(gemfire::data::split_csv)
+        .map(gemfire::spectral::data::split_csv)
         .collect();
     (header, rows)
 }
@@ -43,23 +43,29 @@ pub fn close(a: f64, b: f64, tol: f64, what: &str) {
 }
 
 /// Parses and resolves sequence text (no files are read or written).
-pub fn scene(ron: &str) -> gemfire::resolve::Scene {
-    let spec = gemfire::sequence::parse(ron, "<test>").unwrap_or_else(|e| panic!("{e}"));
-    gemfire::resolve::resolve(spec, "<test>", std::path::Path::new("."))
+pub fn scene(ron: &str) -> gemfire::scene::resolve::Scene {
+    let spec = gemfire::scene::sequence::parse(ron, "<test>").unwrap_or_else(|e| panic!("{e}"));
+    gemfire::scene::resolve::resolve(spec, "<test>", std::path::Path::new("."))
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Renders frame `frame` of sequence text in memory.
-pub fn render(ron: &str, frame: u32) -> (gemfire::film::Film, gemfire::stats::FrameRecord) {
+pub fn render(
+    ron: &str,
+    frame: u32,
+) -> (
+    gemfire::output::film::Film,
+    gemfire::output::stats::FrameRecord,
+) {
     let mut s = scene(ron);
     gemfire::render::render_one(&mut s, frame, gemfire::render::Hooks::none()).unwrap()
 }
 
 /// CIE xy of a linear sRGB pixel.
 pub fn xy_of_rgb(p: [f32; 4]) -> (f32, f32, f32) {
-    let m = gemfire::colour::xyz_to_srgb_matrix().inverse();
+    let m = gemfire::spectral::colour::xyz_to_srgb_matrix().inverse();
     let v = m * glam::Vec3::new(p[0], p[1], p[2]);
-    let (x, y) = gemfire::colour::chromaticity(v);
+    let (x, y) = gemfire::spectral::colour::chromaticity(v);
     (x, y, v.y)
 }
 

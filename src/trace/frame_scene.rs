@@ -19,11 +19,11 @@ use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
-use crate::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
-use crate::dispersion::IndexModel;
-use crate::environment::Environment;
-use crate::sequence::Strength;
-use crate::spectrum::{Smooth, Spectrum};
+use crate::scene::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
+use crate::scene::sequence::Strength;
+use crate::spectral::dispersion::IndexModel;
+use crate::spectral::spectrum::{Smooth, Spectrum};
+use crate::trace::environment::Environment;
 
 /// The wavelength range the stratum rays of a split cover, nm.
 pub const STRATA_NM: (f32, f32) = (380.0, 780.0);
@@ -367,7 +367,7 @@ fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, 
 
 /// Builds the frame scene from the posed world.
 pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
-    extract_cancellable(world, background, aspect, &crate::tracer::NEVER)
+    extract_cancellable(world, background, aspect, &crate::trace::tracer::NEVER)
         .expect("a flag that is never raised does not cancel")
 }
 

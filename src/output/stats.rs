@@ -123,7 +123,7 @@ pub fn upsert_record(path: &std::path::Path, record: &FrameRecord) -> std::io::R
     }
     out.push_str(&serde_json::to_string(record).map_err(std::io::Error::other)?);
     out.push('\n');
-    crate::film::write_atomic(path, out.as_bytes())
+    crate::output::film::write_atomic(path, out.as_bytes())
 }
 
 /// The records of one sequence: the name (the statistics file's name before

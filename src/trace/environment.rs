@@ -44,10 +44,10 @@ use std::sync::OnceLock;
 
 use glam::{Mat3, Vec3};
 
-use crate::colour::{smooth_weights, XYZ_TO_LINEAR_SRGB};
 use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
-use crate::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
-use crate::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
+use crate::scene::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
+use crate::spectral::colour::{smooth_weights, XYZ_TO_LINEAR_SRGB};
+use crate::spectral::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
 
 /// The names `Builtin(name: …)` accepts.
 pub const BUILTIN_NAMES: &[&str] = &["studio"];
@@ -532,7 +532,7 @@ fn smoothstep(t: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::colour::{xyz_smooth, xyz_to_linear_srgb};
+    use crate::spectral::colour::{xyz_smooth, xyz_to_linear_srgb};
 
     /// A map with a bright spot and a dark band, turned by 30°.
     fn spotty() -> Environment {
@@ -558,7 +558,7 @@ mod tests {
         let (mut inv_pdf, mut same) = (0.0f64, 0);
         for k in 0..n {
             let u = [
-                crate::sampler::radical_inverse2(k as u32),
+                crate::trace::sampler::radical_inverse2(k as u32),
                 (k as f64 * 0.618_034).fract() as f32,
                 (k as f64 * 0.754_877_7).fract() as f32,
                 (k as f64 * 0.569_840_3).fract() as f32,

@@ -8,11 +8,11 @@
 use glam::{Mat3, Quat, Vec3};
 use hecs::World;
 
-use crate::components::{
+use crate::scene::components::{
     Aim, Camera, CameraRest, Keyframes, Orbit, RestPose, Transform, Turntable,
 };
-use crate::resolve::euler;
-use crate::sequence::{Interpolation, Key};
+use crate::scene::resolve::euler;
+use crate::scene::sequence::{Interpolation, Key};
 
 /// Poses every entity for `frame`.
 pub fn run_systems(world: &mut World, frame: f32) {

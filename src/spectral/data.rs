@@ -67,17 +67,17 @@ pub fn split_csv(line: &str) -> Vec<String> {
 }
 
 /// CIE 1931 2° colour matching functions, 360–830 nm at 1 nm.
-pub const CIE1931_1NM: &str = include_str!("../data/cie1931_2deg_cmf_1nm.csv");
+pub const CIE1931_1NM: &str = include_str!("../../data/cie1931_2deg_cmf_1nm.csv");
 /// CIE standard illuminant D65, 300–780 nm at 5 nm.
-pub const ILLUMINANT_D65: &str = include_str!("../data/illuminant_D65_5nm.csv");
+pub const ILLUMINANT_D65: &str = include_str!("../../data/illuminant_D65_5nm.csv");
 /// CIE standard illuminant A, 300–780 nm at 5 nm.
-pub const ILLUMINANT_A: &str = include_str!("../data/illuminant_A_5nm.csv");
+pub const ILLUMINANT_A: &str = include_str!("../../data/illuminant_A_5nm.csv");
 /// CIE illuminant F11 (narrow-band tri-phosphor fluorescent), 380–780 nm at 5 nm.
-pub const ILLUMINANT_F11: &str = include_str!("../data/illuminant_F11_5nm.csv");
+pub const ILLUMINANT_F11: &str = include_str!("../../data/illuminant_F11_5nm.csv");
 /// NIST mercury lamp, 380–780 nm binned to 5 nm.
-pub const LAMP_MERCURY: &str = include_str!("../data/lightsource_NIST_Mercury_5nm.csv");
+pub const LAMP_MERCURY: &str = include_str!("../../data/lightsource_NIST_Mercury_5nm.csv");
 /// Sellmeier coefficients in one unified form, with valid ranges and sources.
-pub const DISPERSION: &str = include_str!("../data/dispersion_coefficients.csv");
+pub const DISPERSION: &str = include_str!("../../data/dispersion_coefficients.csv");
 
 #[cfg(test)]
 mod tests {

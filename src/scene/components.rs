@@ -1,18 +1,18 @@
 //! The ECS components of a gemfire world and the resolved (checked) domain types they hold.
 //!
 //! Entities are gems, lights and one camera. Animation components hold plain parameters;
-//! the systems in [`crate::animation`] read them with the frame number and write the
+//! the systems in [`crate::scene::animation`] read them with the frame number and write the
 //! `Transform` or `Camera`. Nothing here knows about rays: the tracer sees only the flat
-//! [`crate::frame_scene::FrameScene`] extracted from these each frame.
+//! [`crate::trace::frame_scene::FrameScene`] extracted from these each frame.
 
 use std::sync::Arc;
 
 use glam::{Mat4, Quat, Vec3};
 
-use crate::dispersion::IndexModel;
-use crate::sequence::{Interpolation, Key, Strength};
+use crate::scene::sequence::{Interpolation, Key, Strength};
 use crate::shapes::Mesh;
-use crate::spectrum::{Smooth, Spectrum};
+use crate::spectral::dispersion::IndexModel;
+use crate::spectral::spectrum::{Smooth, Spectrum};
 
 /// A human-readable name.
 #[derive(Clone, Debug, PartialEq)]

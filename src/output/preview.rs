@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use crate::film::Film;
+use crate::output::film::Film;
 
 /// The sRGB transfer function (IEC 61966-2-1).
 pub fn srgb_encode(v: f32) -> f32 {
@@ -45,5 +45,5 @@ pub fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, png::E
 pub fn write_preview(film: &Film, exposure: f32, path: &Path) -> std::io::Result<()> {
     let png = encode_png(film.width, film.height, &tonemap(film, exposure))
         .map_err(std::io::Error::other)?;
-    crate::film::write_atomic(path, &png)
+    crate::output::film::write_atomic(path, &png)
 }

@@ -10,22 +10,22 @@ use std::sync::Arc;
 use glam::{EulerRot, Quat, Vec3};
 use hecs::World;
 
-use crate::colour::xyz;
-use crate::components::{
+use crate::scene::components::{
     Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
     SpawnOrder, Transform, Turntable,
 };
-use crate::environment::Environment;
-use crate::frame_scene::STRATA_NM;
-use crate::illuminant;
-use crate::limits::*;
-use crate::obj::load_obj;
-use crate::sequence::{
+use crate::scene::limits::*;
+use crate::scene::sequence::{
     AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, MaterialSpec, SequenceError,
     SequenceSpec, SpectrumSpec, Strength, TransformSpec,
 };
+use crate::shapes::obj::load_obj;
 use crate::shapes::{emitter_mesh, gem_mesh, Shape};
-use crate::spectrum::{Smooth, Spectrum};
+use crate::spectral::colour::xyz;
+use crate::spectral::illuminant;
+use crate::spectral::spectrum::{Smooth, Spectrum};
+use crate::trace::environment::Environment;
+use crate::trace::frame_scene::STRATA_NM;
 
 /// A checked sequence: its world at rest and the settings of the render.
 pub struct Scene {
@@ -182,7 +182,7 @@ impl Check<'_> {
     }
 
     fn spectrum(&self, field: &str, s: &SpectrumSpec) -> Result<Spectrum, SequenceError> {
-        let e = |e: crate::spectrum::SpectrumError| self.err(field, e.to_string());
+        let e = |e: crate::spectral::spectrum::SpectrumError| self.err(field, e.to_string());
         let table = |t: &[(f32, f32)]| -> Result<(), SequenceError> {
             self.length(field, t.len(), MAX_TABLE)?;
             match t
@@ -504,7 +504,7 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 load_obj(&p).map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?
             }
             Shape::Asc { path } => {
-                let stone = crate::asc::load(&base_dir.join(path))
+                let stone = crate::shapes::asc::load(&base_dir.join(path))
                     .map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?;
                 for w in &stone.warnings {
                     eprintln!("warning: {w}");
@@ -556,7 +556,7 @@ fn check_environment(
     spec: &SequenceSpec,
     base_dir: &Path,
 ) -> Result<Option<Arc<Environment>>, SequenceError> {
-    use crate::environment::{builtin, read_exr};
+    use crate::trace::environment::{builtin, read_exr};
     let Some(e) = &spec.environment else {
         return Ok(None);
     };
@@ -779,8 +779,8 @@ fn spawn_animations(
 fn check_keys(
     c: &Check,
     field: &str,
-    interpolation: crate::sequence::Interpolation,
-    keys: &[crate::sequence::Key],
+    interpolation: crate::scene::sequence::Interpolation,
+    keys: &[crate::scene::sequence::Key],
     camera: bool,
 ) -> Result<Keyframes, SequenceError> {
     if keys.is_empty() {
@@ -967,7 +967,7 @@ fn check_camera_path(
             format!("camera.animation[{i}]")
         });
     for f in 0..frames {
-        crate::animation::run_systems(&mut alone, f as f32);
+        crate::scene::animation::run_systems(&mut alone, f as f32);
         let cam = *alone.get::<&Camera>(e).expect("spawned");
         if let Some(why) = degenerate_camera(cam.position, cam.target, cam.up) {
             return Err(c.err(&field, format!("at frame {f}: {why}")));
@@ -981,8 +981,8 @@ fn check_material(c: &Check, field: &str, m: &MaterialSpec) -> Result<Material, 
         MaterialSpec::Dielectric { index, absorption } => {
             let f = format!("{field}.index");
             match index {
-                crate::sequence::IndexSpec::Cauchy(t) => c.length(&f, t.len(), MAX_TERMS)?,
-                crate::sequence::IndexSpec::Sellmeier { terms, .. } => {
+                crate::scene::sequence::IndexSpec::Cauchy(t) => c.length(&f, t.len(), MAX_TERMS)?,
+                crate::scene::sequence::IndexSpec::Sellmeier { terms, .. } => {
                     c.length(&f, terms.len(), MAX_TERMS)?
                 }
                 _ => {}
@@ -991,12 +991,12 @@ fn check_material(c: &Check, field: &str, m: &MaterialSpec) -> Result<Material, 
             // Checked wherever a ray can be traced, not only where the data are valid: a
             // pole at 375 nm would turn every line ray at 370 nm into NaN.
             model
-                .validate(crate::dispersion::CHECK_NM)
+                .validate(crate::spectral::dispersion::CHECK_NM)
                 .map_err(|e| c.err(&f, e.to_string()))?;
             if model.disperses() {
                 // Split rays sample the strata range; say once if the data do not cover it.
                 let used = (STRATA_NM.0 as f64, STRATA_NM.1 as f64);
-                crate::dispersion::warn_outside_range(&name, valid_nm, used);
+                crate::spectral::dispersion::warn_outside_range(&name, valid_nm, used);
             }
             let absorption = match absorption {
                 Some(a) => Some(c.smooth(&format!("{field}.absorption"), a, false)?),

@@ -7,7 +7,7 @@
 //! directly by the area lights with stratified shadow rays and by the environment map (if
 //! any) with luminance-sampled shadow rays; emitters and the background or environment are
 //! seen directly or through specular chains. A ray leaving the scene sees the environment's
-//! texel as the spectrum `Σ c_k B_k` of [`crate::environment`]: a white ray the XYZ of its
+//! texel as the spectrum `Σ c_k B_k` of [`crate::trace::environment`]: a white ray the XYZ of its
 //! throughput times it, a stratum ray its value at λ times the band, a line ray nothing.
 //!
 //! **Split once.** A white ray that meets a dispersive dielectric splits: its reflection
@@ -38,15 +38,15 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use crate::colour::{cmf, xyz_smooth_product};
-use crate::dispersion::IndexModel;
-use crate::environment::{basis, Environment};
-use crate::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
-use crate::optics::{fresnel_dielectric, reflect, refract};
-use crate::sampler::{Purpose, Sampler};
-use crate::sequence::{TracerSettings, WavelengthMode};
-use crate::spectrum::Smooth;
-use crate::stats::Counters;
+use crate::output::stats::Counters;
+use crate::scene::sequence::{TracerSettings, WavelengthMode};
+use crate::spectral::colour::{cmf, xyz_smooth_product};
+use crate::spectral::dispersion::IndexModel;
+use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
+use crate::spectral::spectrum::Smooth;
+use crate::trace::environment::{basis, Environment};
+use crate::trace::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
+use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its spectral throughput.
 #[derive(Clone, Copy)]

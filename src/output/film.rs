@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 use exr::meta::attribute::AttributeValue;
 use exr::prelude::*;
 
-use crate::colour::SRGB_CHROMATICITIES;
 use crate::input::{open_regular, InputError, MAX_EXR_BYTES};
-use crate::provenance::{fps_rational, software, Provenance};
+use crate::output::provenance::{fps_rational, software, Provenance};
+use crate::spectral::colour::SRGB_CHROMATICITIES;
 
 /// Channel names of the cost channels: a `gemfire` layer, the way compositors group
 /// extra channels (`layer.channel`).

@@ -16,7 +16,7 @@ use std::sync::{Mutex, OnceLock};
 
 use thiserror::Error;
 
-use crate::data::{Table, DISPERSION};
+use crate::spectral::data::{Table, DISPERSION};
 
 /// Fraunhofer lines used for n, V_D and DISP (nm): B, C, D, F, G.
 pub const FRAUNHOFER: [(&str, f64); 5] = [
@@ -40,7 +40,7 @@ pub const VISIBLE_NM: (f64, f64) = (380.0, 780.0);
 pub const CHECK_NM: (f64, f64) = (360.0, 830.0);
 
 /// A refractive index law (a sequence file writes one as an
-/// [`IndexSpec`](crate::sequence::IndexSpec), which may also name a preset).
+/// [`IndexSpec`](crate::scene::sequence::IndexSpec), which may also name a preset).
 #[derive(Clone, Debug, PartialEq)]
 pub enum IndexModel {
     /// The same index at every wavelength: no dispersion.

@@ -1,20 +1,29 @@
 //! Gem and emitter shapes as closed, outward-facing triangle meshes in local space.
 //!
+//! This folder holds every shape a sequence can name: the built-in solids, the round
+//! brilliant, emitters and the convex clipper here; the cut library in [`cuts`]; the crystal
+//! forms of the paper in [`crystals`]; meshes from files in [`obj`] (Wavefront) and [`asc`]
+//! (GemCAD). It uses nothing but glam and serde, so shapes can be built and tested alone.
+//!
 //! Every faceted gem here is convex, so each is built the way a cutter thinks of it: as the
 //! intersection of the half-spaces behind its facet planes. The clipper starts from a large
 //! box and cuts it by one plane after another, so the result is closed and outward-facing by
 //! construction, whatever angles the user chooses; a plane that cuts nothing adds no facet.
 //! Triangles remember which facet they belong to, so tests can count facets.
 //!
-//! Local frames: y is up; gems are centred on the origin with a size of about 1.
+//! Local frames: y is up; gems are centred on the origin with a size of about 1. The one
+//! exception to convexity is the heart cut, built as a mesh in [`cuts`].
+
+pub mod asc;
+pub mod crystals;
+pub mod cuts;
+pub mod obj;
 
 use std::f64::consts::PI;
 
 use glam::{DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-
-use crate::{crystals, cuts};
 
 /// A triangle mesh: positions, triangles (counter-clockwise seen from outside) and the facet
 /// each triangle belongs to.
@@ -70,7 +79,7 @@ impl Mesh {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ShapeError {
     /// A parameter out of its range.
-    #[error("{field} = {} is out of range: {why}", crate::resolve::show(*value))]
+    #[error("{field} = {} is out of range: {why}", crate::scene::resolve::show(*value))]
     Parameter {
         /// Which parameter.
         field: &'static str,
@@ -141,7 +150,7 @@ pub enum Shape {
         /// Path to the `.asc` file.
         path: String,
     },
-    /// An emerald cut ([`crate::cuts`]).
+    /// An emerald cut ([`crate::shapes::cuts`]).
     Emerald(#[serde(default)] cuts::Emerald),
     /// A baguette.
     Baguette(#[serde(default)] cuts::Baguette),
@@ -157,7 +166,7 @@ pub enum Shape {
     Princess(#[serde(default)] cuts::Princess),
     /// A heart brilliant (not convex).
     Heart(#[serde(default)] cuts::Heart),
-    /// A tetrahedron with its corners cut off ([`crate::crystals`]).
+    /// A tetrahedron with its corners cut off ([`crate::shapes::crystals`]).
     TruncatedTetrahedron(#[serde(default)] crystals::TruncatedTetrahedron),
     /// A cube with its corners cut off.
     TruncatedCube(#[serde(default)] crystals::TruncatedCube),
@@ -414,9 +423,9 @@ pub(crate) fn check(
     }
 }
 
-/// A length: positive and within the bounds of [`crate::limits`].
+/// A length: positive and within the bounds of [`crate::scene::limits`].
 pub(crate) fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
-    use crate::limits::{MAX_COORDINATE, MIN_LENGTH};
+    use crate::scene::limits::{MAX_COORDINATE, MIN_LENGTH};
     check(field, v, v > 0.0, "must be positive")?;
     check(
         field,
@@ -443,8 +452,8 @@ fn box_planes(hx: f64, hy: f64, hz: f64) -> Vec<Plane> {
     out
 }
 
-/// Builds a gem shape's mesh (OBJ files are loaded by [`crate::obj`] and GemCAD designs by
-/// [`crate::asc`], not here).
+/// Builds a gem shape's mesh (OBJ files are loaded by [`crate::shapes::obj`] and GemCAD designs by
+/// [`crate::shapes::asc`], not here).
 pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
     let planes = match shape {
         Shape::Prism {

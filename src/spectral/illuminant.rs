@@ -4,8 +4,8 @@
 //! its spectrum to unit luminance before applying its radiance or power, so presets and
 //! user tables are interchangeable in a scene.
 
-use crate::data::{Table, ILLUMINANT_A, ILLUMINANT_D65, ILLUMINANT_F11, LAMP_MERCURY};
-use crate::spectrum::{smooth_from_table, Smooth, Spectrum, SpectrumError, Spike};
+use crate::spectral::data::{Table, ILLUMINANT_A, ILLUMINANT_D65, ILLUMINANT_F11, LAMP_MERCURY};
+use crate::spectral::spectrum::{smooth_from_table, Smooth, Spectrum, SpectrumError, Spike};
 
 /// Sodium D2 line, nm (standard air; HyperPhysics).
 pub const NA_D2: f32 = 588.995;

@@ -3,7 +3,7 @@
 //! Phase one deserializes the file into the plain `*Spec` structs below, with
 //! `deny_unknown_fields` on every struct so a typo is an error, and defaults for everything
 //! a user would not want to write. A syntax error, a typo, a wrong type or a missing field
-//! reports the file, line and column. Phase two ([`crate::resolve`]) checks values and
+//! reports the file, line and column. Phase two ([`crate::scene::resolve`]) checks values and
 //! turns specs into domain types, naming the field of any invalid value.
 //!
 //! The specs serialize back to RON, so a resolved set of settings (after command-line
@@ -15,8 +15,8 @@ use std::path::Path;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::dispersion::IndexModel;
 use crate::shapes::{EmitterShape, Shape};
+use crate::spectral::dispersion::IndexModel;
 
 /// A whole sequence file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,7 +49,7 @@ pub struct SequenceSpec {
     pub environment: Option<EnvironmentSpec>,
 }
 
-/// An equirectangular environment map (the convention is in [`crate::environment`]).
+/// An equirectangular environment map (the convention is in [`crate::trace::environment`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum EnvironmentSpec {
@@ -425,8 +425,9 @@ impl IndexSpec {
     /// range for explicit laws).
     pub fn resolve(
         &self,
-    ) -> Result<(String, IndexModel, (f64, f64)), crate::dispersion::DispersionError> {
-        use crate::dispersion::{preset, VISIBLE_NM};
+    ) -> Result<(String, IndexModel, (f64, f64)), crate::spectral::dispersion::DispersionError>
+    {
+        use crate::spectral::dispersion::{preset, VISIBLE_NM};
         let explicit = |m: IndexModel| Ok((format!("{m:?}"), m, VISIBLE_NM));
         match self {
             IndexSpec::Preset(id) => {
@@ -556,4 +557,4 @@ pub fn to_ron(seq: &SequenceSpec) -> String {
 }
 
 /// The built-in default sequence: a round brilliant diamond turning under area lights.
-pub const DEFAULT_SEQUENCE: &str = include_str!("../sequences/turntable.ron");
+pub const DEFAULT_SEQUENCE: &str = include_str!("../../sequences/turntable.ron");

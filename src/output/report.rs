@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::film::Film;
 use crate::input::{open_regular, MAX_EXR_BYTES};
-use crate::preview::{encode_png, tonemap};
+use crate::output::film::Film;
+use crate::output::preview::{encode_png, tonemap};
 
 /// Why a report could not be made. Bad input (a frame that does not read, a directory
 /// without frames, an ambiguous directory) is exit 2; a failure writing the output, exit 1.
@@ -110,7 +110,7 @@ impl Canvas {
         let out =
             |e: &dyn std::fmt::Display| ReportError::Output(format!("{}: {e}", path.display()));
         let png = encode_png(self.w, self.h, &self.px).map_err(|e| out(&e))?;
-        crate::film::write_atomic(path, &png).map_err(|e| out(&e))
+        crate::output::film::write_atomic(path, &png).map_err(|e| out(&e))
     }
 }
 

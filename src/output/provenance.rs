@@ -12,9 +12,9 @@
 
 use sha2::{Digest, Sha256};
 
-use crate::components::{Gem, SpawnOrder};
-use crate::resolve::Scene;
-use crate::sequence::{to_ron, WavelengthMode};
+use crate::scene::components::{Gem, SpawnOrder};
+use crate::scene::resolve::Scene;
+use crate::scene::sequence::{to_ron, WavelengthMode};
 
 /// gemfire's version, `X.Y.Z`.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -13,8 +13,8 @@ use std::sync::OnceLock;
 
 use glam::{Mat3, Vec3};
 
-use crate::data::{Table, CIE1931_1NM};
-use crate::spectrum::{sample_wavelength, Smooth, Spectrum, LAMBDA_STEP, N_SAMPLES};
+use crate::spectral::data::{Table, CIE1931_1NM};
+use crate::spectral::spectrum::{sample_wavelength, Smooth, Spectrum, LAMBDA_STEP, N_SAMPLES};
 
 /// XYZ → linear sRGB (Rec. 709 primaries, D65 white, no adaptation), derived in float64
 /// by colour-science 0.4.7 from the primaries and white point.

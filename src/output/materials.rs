@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use crate::dispersion::{constants, presets};
+use crate::spectral::dispersion::{constants, presets};
 
 /// Output format of the materials table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
