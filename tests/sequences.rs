@@ -54,12 +54,55 @@ fn every_sequence_renders_a_small_frame() {
         let mut spec = parse(&text, "x").unwrap();
         spec.output.resolution = (24, 16);
         spec.tracer.spp = 1;
-        let mut s = scene(&to_ron(&spec));
+        // Relative mesh and design paths resolve against the sequence's folder.
+        let mut s = gemfire::scene::resolve::resolve(spec, "x", f.parent().unwrap())
+            .unwrap_or_else(|e| panic!("{e}"));
         let (film, rec) =
             gemfire::render::render_one(&mut s, 0, gemfire::render::Hooks::none()).unwrap();
         assert_eq!(film.rgba.len(), 24 * 16);
         assert_eq!(rec.counters.nan_samples, 0, "{}", f.display());
         assert!(rec.counters.rays > 0);
+    }
+}
+
+/// Frame `frame` of the default turntable at 96×72, 4 samples, with `seed`.
+fn turntable_frame(frame: u32, seed: u64) -> Vec<[f32; 4]> {
+    let mut spec = parse(gemfire::scene::sequence::DEFAULT_SEQUENCE, "turntable").unwrap();
+    spec.output.resolution = (96, 72);
+    spec.tracer.spp = 4;
+    spec.tracer.seed = seed;
+    let mut s = scene(&to_ron(&spec));
+    gemfire::render::render_one(&mut s, frame, gemfire::render::Hooks::none())
+        .unwrap()
+        .0
+        .rgba
+}
+
+/// Mean squared difference of two films' RGB.
+fn msd(a: &[[f32; 4]], b: &[[f32; 4]]) -> f64 {
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|k| ((p[k] - q[k]) as f64).powi(2)).sum::<f64>())
+        .sum();
+    sum / a.len() as f64
+}
+
+#[test]
+fn no_two_frames_of_the_default_turntable_repeat() {
+    // The old turntable turned 15° a frame, so frames 0, 3 and 6 (0°, 45°, 90°) were the
+    // same view of an eight-fold brilliant. Noise is measured as frame 0 against itself
+    // with another seed; frames 0, 3 and 6 must differ from each other far more than that.
+    let f0 = turntable_frame(0, 0);
+    let noise = msd(&f0, &turntable_frame(0, 1));
+    let f3 = turntable_frame(3, 0);
+    let f6 = turntable_frame(6, 0);
+    for (name, d) in [
+        ("0–3", msd(&f0, &f3)),
+        ("3–6", msd(&f3, &f6)),
+        ("0–6", msd(&f0, &f6)),
+    ] {
+        assert!(d > 3.0 * noise, "frames {name}: {d} vs noise {noise}");
     }
 }
 
