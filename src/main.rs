@@ -85,6 +85,24 @@ enum Command {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         exposure: f32,
     },
+    /// Make a movie of the frames of a sequence in a directory: .gif, .png (animated PNG),
+    /// or .mp4 / .webm when ffmpeg is on the PATH.
+    Movie {
+        /// Directory of frames.
+        dir: PathBuf,
+        /// Output file; its extension picks the format (default: DIR/<sequence>.gif).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Frames per second (default: the sequence's own).
+        #[arg(long)]
+        fps: Option<f32>,
+        /// Exposure in stops.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+        /// The sequence to show when the directory holds frames of several.
+        #[arg(long, value_name = "NAME")]
+        sequence: Option<String>,
+    },
     /// Turn a frame's `splits` (or `rays`) channel into a false-colour PNG with a scale bar.
     Heatmap {
         /// The EXR frame.
@@ -360,6 +378,31 @@ fn main() -> ExitCode {
                 Err(e) => fail(e.exit_code(), e),
             }
         }
+        Command::Movie {
+            dir,
+            output,
+            fps,
+            exposure,
+            sequence,
+        } => match gemfire::output::movie::movie(
+            &dir,
+            output.as_deref(),
+            fps,
+            exposure,
+            sequence.as_deref(),
+        ) {
+            Ok(m) => {
+                eprintln!(
+                    "{}: {} frames at {} fps -> {}",
+                    m.sequence,
+                    m.frames,
+                    m.fps,
+                    m.path.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(e.exit_code(), e),
+        },
         Command::Heatmap {
             frame,
             output,

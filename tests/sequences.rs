@@ -26,6 +26,9 @@ fn every_sequence_parses_validates_and_round_trips() {
         "turntable-hd.ron",
         "prism.ron",
         "octahedron-quartz.ron",
+        "cuts.ron",
+        "fig8-crystals.ron",
+        "gemcad.ron",
     ] {
         assert!(
             files.iter().any(|f| f.ends_with(name)),

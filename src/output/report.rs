@@ -278,18 +278,13 @@ fn name_prefix(name: &str) -> String {
     stem[..start].trim_end_matches(['.', '_', '-']).to_string()
 }
 
-/// Assembles the EXR frames of one sequence in `dir` (sorted by frame number) into one PNG
-/// grid under a heading with the sequence's name, each frame's number under it. A
-/// directory holding frames of several sequences needs `sequence`. Returns the sequence
-/// name and the number of frames.
-pub fn contact_sheet(
+/// The EXR frames of one sequence in `dir`, sorted by frame number, with the sequence's
+/// name: the only one there, or `sequence`. A directory without frames, or with frames of
+/// several sequences and no `sequence` to choose, is bad input naming what is there.
+pub fn frames_of(
     dir: &Path,
-    out: &Path,
-    columns: u32,
-    thumb_w: u32,
-    exposure: f32,
     sequence: Option<&str>,
-) -> Result<(String, usize), ReportError> {
+) -> Result<(String, Vec<(u32, PathBuf)>), ReportError> {
     let bad = |e: &dyn std::fmt::Display| ReportError::Input(format!("{}: {e}", dir.display()));
     let mut frames: Vec<(u32, PathBuf)> = std::fs::read_dir(dir)
         .map_err(|e| bad(&e))?
@@ -330,6 +325,22 @@ pub fn contact_sheet(
             )))
         }
     };
+    Ok((name, frames))
+}
+
+/// Assembles the EXR frames of one sequence in `dir` (sorted by frame number) into one PNG
+/// grid under a heading with the sequence's name, each frame's number under it. A
+/// directory holding frames of several sequences needs `sequence`. Returns the sequence
+/// name and the number of frames.
+pub fn contact_sheet(
+    dir: &Path,
+    out: &Path,
+    columns: u32,
+    thumb_w: u32,
+    exposure: f32,
+    sequence: Option<&str>,
+) -> Result<(String, usize), ReportError> {
+    let (name, frames) = frames_of(dir, sequence)?;
     let read = |p: &Path| {
         Film::read_exr(p).map_err(|e| ReportError::Input(format!("{}: {e}", p.display())))
     };
