@@ -114,12 +114,112 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Measure a frame the way docs/paper.md tests the paper's claims; prints JSON.
+    #[command(subcommand)]
+    Measure(MeasureCmd),
     /// Print every material preset with n at the Fraunhofer lines, V_D and DISP.
     Materials {
         /// Output format.
         #[arg(long, value_enum, default_value = "table")]
         format: Format,
     },
+}
+
+#[derive(Subcommand)]
+enum MeasureCmd {
+    /// Fig. 6: the share of a reference's smoothly graded pixels a frame shows flat.
+    Banding {
+        /// The frame to test.
+        frame: PathBuf,
+        /// The reference (many wavelengths).
+        reference: PathBuf,
+    },
+    /// Fig. 6: mean CIE xy distance of a frame's lit pixels from a reference's.
+    Chroma {
+        /// The frame to test.
+        frame: PathBuf,
+        /// The reference.
+        reference: PathBuf,
+    },
+    /// Fig. 7: highlight areas above luminance thresholds and the fringes along its widest row.
+    Highlight {
+        /// The frame.
+        frame: PathBuf,
+        /// Luminance thresholds (repeat for several).
+        #[arg(long = "threshold", default_values_t = [0.05f32, 0.2, 0.5])]
+        thresholds: Vec<f32>,
+    },
+    /// Fig. 8: per object (`id` channel), the share of its lit pixels that are saturated colour.
+    Coloured {
+        /// The frame.
+        frame: PathBuf,
+        /// Luminance below which a pixel is not lit.
+        #[arg(long, default_value_t = 0.02)]
+        min_luminance: f32,
+    },
+    /// Fig. 1a: positions (pixels) of the brightest columns, or rows with --rows.
+    Peaks {
+        /// The frame.
+        frame: PathBuf,
+        /// How many peaks.
+        #[arg(long, default_value_t = 2)]
+        count: usize,
+        /// Sum along columns and report rows.
+        #[arg(long)]
+        rows: bool,
+    },
+}
+
+/// Runs a measure and prints its JSON.
+fn measure(cmd: MeasureCmd) -> ExitCode {
+    use gemfire::output::measure as m;
+    let read = |p: &Path| {
+        gemfire::output::film::Film::read_exr(p).map_err(|e| format!("{}: {e}", p.display()))
+    };
+    let result = (|| -> Result<serde_json::Value, String> {
+        Ok(match cmd {
+            MeasureCmd::Banding { frame, reference } => {
+                let b =
+                    m::banding(&read(&frame)?, &read(&reference)?).map_err(|e| e.to_string())?;
+                serde_json::json!({"graded": b.graded, "flat": b.flat, "plateau_share": b.plateau_share})
+            }
+            MeasureCmd::Chroma { frame, reference } => {
+                let e = m::chromaticity_error(&read(&frame)?, &read(&reference)?)
+                    .map_err(|e| e.to_string())?;
+                serde_json::json!({"mean_xy_error": e})
+            }
+            MeasureCmd::Highlight { frame, thresholds } => {
+                let h = m::highlight(&read(&frame)?, &thresholds).map_err(|e| e.to_string())?;
+                serde_json::json!({
+                    "areas": h.areas.iter().map(|(t, a)| serde_json::json!({"threshold": t, "pixels": a})).collect::<Vec<_>>(),
+                    "row": h.row, "span": [h.span.0, h.span.1],
+                    "fringes": [h.fringes.0, h.fringes.1],
+                    "hues": [h.hues.0.to_string(), h.hues.1.to_string()],
+                    "profile": h.profile,
+                })
+            }
+            MeasureCmd::Coloured {
+                frame,
+                min_luminance,
+            } => {
+                let v: Vec<serde_json::Value> = m::coloured_share(&read(&frame)?, min_luminance)
+                    .into_iter()
+                    .map(|(id, lit, share)| serde_json::json!({"id": id, "lit": lit, "coloured_share": share}))
+                    .collect();
+                serde_json::json!({ "objects": v })
+            }
+            MeasureCmd::Peaks { frame, count, rows } => {
+                serde_json::json!({ "peaks": m::peaks(&read(&frame)?, !rows, count) })
+            }
+        })
+    })();
+    match result {
+        Ok(v) => {
+            println!("{v}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(2, e),
+    }
 }
 
 #[derive(clap::Args)]
@@ -312,6 +412,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Render(args) => render(*args),
+        Command::Measure(cmd) => measure(cmd),
         Command::Materials { format } => {
             print!("{}", materials_table(format));
             ExitCode::SUCCESS

@@ -11,6 +11,7 @@ mod environment;
 mod farm;
 mod forms;
 mod hostile;
+mod measure;
 mod movie;
 mod optics;
 mod output;

@@ -73,14 +73,15 @@ check "every frame complete (opens and reads)" \
     'for f in farm/*.exr; do "$gemfire" preview "$f" -o "$f.png" || exit 1; done'
 check "exactly 16 statistics records, one per frame" \
     '[ "$(wc -l <farm/farm.stats.jsonl)" -eq 16 ] && [ "$(grep -o "\"frame\":[0-9]*" farm/farm.stats.jsonl | sort -u | wc -l)" -eq 16 ]'
-check "each task rendered its shard" '[ "$(cat first-*.log | grep -c "^frame ")" -eq 16 ]'
+# Log lines start with a UTC timestamp: "2026-12-14T01:02:03Z frame 7 (1/4): …".
+check "each task rendered its shard" '[ "$(cat first-*.log | grep -cE "Z frame [0-9]+ \(")" -eq 16 ]'
 
 # 2. Resubmitting renders nothing new.
 before=$(stat -c %Y.%s farm/*.exr | md5sum)
 timeout 300 sbatch --wait --array=0-3 --chdir="$work" --output="$work/second-%a.log" \
     "$root/farm/slurm/render.sbatch" small.ron --out farm >/dev/null
-check "resubmission skips all 16 frames" '[ "$(cat second-*.log | grep -c "^skip frame")" -eq 16 ]'
-check "resubmission renders nothing" '[ "$(cat second-*.log | grep -c "^frame ")" -eq 0 ]'
+check "resubmission skips all 16 frames" '[ "$(cat second-*.log | grep -c "Z skip frame")" -eq 16 ]'
+check "resubmission renders nothing" '[ "$(cat second-*.log | grep -cE "Z frame [0-9]+ \(")" -eq 0 ]'
 check "frames untouched by the resubmission" '[ "$(stat -c %Y.%s farm/*.exr | md5sum)" = "$before" ]'
 check "still 16 statistics records" '[ "$(wc -l <farm/farm.stats.jsonl)" -eq 16 ]'
 
@@ -89,7 +90,7 @@ job=$(sbatch --parsable --array=0 --chdir="$work" --output="$work/cancel-%a.log"
     "$root/farm/slurm/render.sbatch" slow.ron --out slow --frames 0-1)
 job=${job%%;*}
 for _ in $(seq 600); do
-    grep -q "^slow.ron\|warning\|^frame" cancel-0.log 2>/dev/null && break
+    grep -q "start frame" cancel-0.log 2>/dev/null && break
     sleep 0.1
 done
 sleep 2
