@@ -267,11 +267,9 @@ pub fn peaks(f: &Film, columns: bool, count: usize) -> Vec<f64> {
         .map(|(_, i)| {
             let lo = i.saturating_sub(1);
             let hi = (i + 1).min(n - 1);
-            let (mut s, mut ws) = (0.0, 0.0);
-            for k in lo..=hi {
-                s += k as f64 * sum[k];
-                ws += sum[k];
-            }
+            let (s, ws) = (lo..=hi).fold((0.0, 0.0), |(s, ws), k| {
+                (s + k as f64 * sum[k], ws + sum[k])
+            });
             s / ws + 0.5
         })
         .collect();
