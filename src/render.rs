@@ -26,6 +26,7 @@ use crate::scene::animation::run_systems;
 use crate::scene::resolve::Scene;
 use crate::scene::sequence::TracerSettings;
 use crate::spectral::colour::xyz_to_srgb_matrix;
+use crate::trace::caustics::{self, PhotonStats};
 use crate::trace::frame_scene::{extract_cancellable, FrameScene};
 use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::trace::tracer::{Scratch, Tracer, NEVER};
@@ -126,7 +127,29 @@ pub fn render_frame(
     height: u32,
     hooks: Hooks,
 ) -> Option<(Film, Counters)> {
-    let tracer = Tracer::cancellable(fs, settings, hooks.stop);
+    render_frame_passes(fs, settings, frame, width, height, hooks, &|_, _| {})
+        .map(|(film, n, _)| (film, n))
+}
+
+/// [`render_frame`], first tracing the caustic photon passes when `settings.caustics` is
+/// on (`on_pass(done, passes)` after each), and returning their seconds too.
+pub fn render_frame_passes(
+    fs: &FrameScene,
+    settings: &TracerSettings,
+    frame: u32,
+    width: u32,
+    height: u32,
+    hooks: Hooks,
+    on_pass: &(dyn Fn(u32, u32) + Sync),
+) -> Option<(Film, Counters, f64)> {
+    let mut caustic = None;
+    let mut photon_stats = PhotonStats::default();
+    if let Some(c) = &settings.caustics {
+        let (map, st) = caustics::build(fs, settings, c, hooks.stop, on_pass)?;
+        caustic = Some(map);
+        photon_stats = st;
+    }
+    let tracer = Tracer::cancellable(fs, settings, hooks.stop).with_caustics(caustic.as_ref());
     let to_rgb = xyz_to_srgb_matrix();
     let tiles: Vec<(u32, u32)> = (0..height.div_ceil(TILE))
         .flat_map(|ty| (0..width.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
@@ -236,11 +259,24 @@ pub fn render_frame(
         }
         total += n;
     }
-    Some((film, total))
+    total.photons = photon_stats.photons;
+    total.photon_splits = photon_stats.splits;
+    total.photons_stored = photon_stats.stored;
+    Some((film, total, photon_stats.seconds))
 }
 
 /// Poses the world for `frame` and renders it; `None` if cancelled.
 pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, FrameRecord)> {
+    render_one_passes(scene, frame, hooks, &|_, _| {})
+}
+
+/// [`render_one`] reporting each caustic photon pass to `on_pass(done, passes)`.
+pub fn render_one_passes(
+    scene: &mut Scene,
+    frame: u32,
+    hooks: Hooks,
+    on_pass: &(dyn Fn(u32, u32) + Sync),
+) -> Option<(Film, FrameRecord)> {
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
     run_systems(&mut scene.world, frame as f32);
@@ -253,7 +289,8 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
     .with_environment(scene.environment.clone());
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let (mut film, counters) = render_frame(&fs, &scene.spec.tracer, frame, w, h, hooks)?;
+    let (mut film, counters, caustic_seconds) =
+        render_frame_passes(&fs, &scene.spec.tracer, frame, w, h, hooks, on_pass)?;
     if scene.spec.output.clamp_gamut {
         for p in &mut film.rgba {
             let c = crate::spectral::colour::clamp_to_gamut(Vec3::new(p[0], p[1], p[2]));
@@ -270,6 +307,7 @@ pub fn render_one(scene: &mut Scene, frame: u32, hooks: Hooks) -> Option<(Film, 
         seconds,
         build_seconds,
         mrays_per_s: mrays(counters.rays, seconds),
+        caustic_seconds,
         counters,
     };
     Some((film, record))
@@ -578,7 +616,14 @@ pub fn run(
                 let live = &live;
                 sc.spawn(move || live.tick(every, rx));
             }
-            let r = pool.install(|| render_one(scene, frame, hooks));
+            let on_pass = |done: u32, passes: u32| {
+                if terminal {
+                    fb.set_message(format!("photon pass {done}/{passes}"));
+                } else {
+                    say(format!("frame {frame}: photon pass {done}/{passes}"));
+                }
+            };
+            let r = pool.install(|| render_one_passes(scene, frame, hooks, &on_pass));
             drop(tx);
             r
         });

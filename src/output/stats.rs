@@ -39,6 +39,15 @@ pub struct Counters {
     /// Of those, nanoseconds spent on the monochromatic rays that splits created: the
     /// time attributable to splitting.
     pub split_ns: u64,
+    /// Caustic photons emitted, over all passes (0 with caustics off).
+    #[serde(default)]
+    pub photons: u64,
+    /// White photons that split at a dispersive object.
+    #[serde(default)]
+    pub photon_splits: u64,
+    /// Photons stored on diffuse surfaces after a specular chain.
+    #[serde(default)]
+    pub photons_stored: u64,
 }
 
 impl AddAssign for Counters {
@@ -56,6 +65,9 @@ impl AddAssign for Counters {
         self.nan_samples += o.nan_samples;
         self.trace_ns += o.trace_ns;
         self.split_ns += o.split_ns;
+        self.photons += o.photons;
+        self.photon_splits += o.photon_splits;
+        self.photons_stored += o.photons_stored;
     }
 }
 
@@ -78,6 +90,10 @@ pub struct FrameRecord {
     pub build_seconds: f64,
     /// Million rays per second.
     pub mrays_per_s: f64,
+    /// Of `seconds`, the wall-clock seconds of the caustic photon passes (0 with caustics
+    /// off).
+    #[serde(default)]
+    pub caustic_seconds: f64,
     /// The counters.
     #[serde(flatten)]
     pub counters: Counters,
@@ -319,10 +335,23 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
     use std::fmt::Write;
     let (total, seconds) = totals(records);
     // One row per frame, then the totals.
-    let rows: Vec<(String, f64, &Counters)> = records
+    let caustic: f64 = records.iter().map(|r| r.caustic_seconds).sum();
+    let rows: Vec<(String, f64, &Counters, f64)> = records
         .iter()
-        .map(|r| (r.frame.to_string(), r.seconds, &r.counters))
-        .chain(std::iter::once(("total".to_string(), seconds, &total)))
+        .map(|r| {
+            (
+                r.frame.to_string(),
+                r.seconds,
+                &r.counters,
+                r.caustic_seconds,
+            )
+        })
+        .chain(std::iter::once((
+            "total".to_string(),
+            seconds,
+            &total,
+            caustic,
+        )))
         .collect();
     let mut out = String::new();
     match format {
@@ -331,6 +360,7 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                 "frames": records.len(),
                 "seconds": seconds,
                 "mrays_per_s": mrays(total.rays, seconds),
+                "caustic_seconds": caustic,
                 "counters": total,
                 "derived": Derived::of(&total),
             });
@@ -350,12 +380,12 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
             out.push('\n');
         }
         Format::Csv => {
-            out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share\n");
-            let mut row = |name: &str, s: f64, c: &Counters| {
+            out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share,photons,photon_splits,photons_stored,caustic_seconds\n");
+            let mut row = |name: &str, s: f64, c: &Counters, cs: f64| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
-                    "{name},{s:.4},{:.3},{},{},{},{},{},{:.5},{:.4},{:.4}",
+                    "{name},{s:.4},{:.3},{},{},{},{},{},{:.5},{:.4},{:.4},{},{},{},{cs:.4}",
                     mrays(c.rays, s),
                     c.camera_rays,
                     c.rays,
@@ -364,17 +394,20 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     c.line_rays,
                     d.splits_per_camera_ray,
                     d.split_time_share,
-                    d.split_ray_share
+                    d.split_ray_share,
+                    c.photons,
+                    c.photon_splits,
+                    c.photons_stored
                 );
             };
-            for (name, s, c) in &rows {
-                row(name, *s, c);
+            for (name, s, c, cs) in &rows {
+                row(name, *s, c, *cs);
             }
         }
         Format::Table => {
             let _ = writeln!(
                 out,
-                "{:>6} {:>9} {:>8} {:>13} {:>11} {:>12} {:>11} {:>10} {:>10} {:>10}",
+                "{:>6} {:>9} {:>8} {:>13} {:>11} {:>12} {:>11} {:>10} {:>10} {:>10} {:>11} {:>11} {:>9}",
                 "frame",
                 "seconds",
                 "Mrays/s",
@@ -384,13 +417,16 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                 "line rays",
                 "splits/cam",
                 "split time",
-                "split rays"
+                "split rays",
+                "photons",
+                "stored",
+                "photon s"
             );
-            let mut row = |name: &str, s: f64, c: &Counters| {
+            let mut row = |name: &str, s: f64, c: &Counters, cs: f64| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
-                    "{name:>6} {s:>9.2} {:>8.2} {:>13} {:>11} {:>12} {:>11} {:>10.3} {:>9.1}% {:>9.1}%",
+                    "{name:>6} {s:>9.2} {:>8.2} {:>13} {:>11} {:>12} {:>11} {:>10.3} {:>9.1}% {:>9.1}% {:>11} {:>11} {cs:>9.2}",
                     mrays(c.rays, s),
                     c.rays,
                     c.splits,
@@ -398,11 +434,13 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     c.line_rays,
                     d.splits_per_camera_ray,
                     100.0 * d.split_time_share,
-                    100.0 * d.split_ray_share
+                    100.0 * d.split_ray_share,
+                    c.photons,
+                    c.photons_stored
                 );
             };
-            for (name, s, c) in &rows {
-                row(name, *s, c);
+            for (name, s, c, cs) in &rows {
+                row(name, *s, c, *cs);
             }
         }
     }

@@ -108,6 +108,8 @@ pub struct Light {
     pub spectrum: Spectrum,
     /// Radiance or power.
     pub strength: Strength,
+    /// Half-angle of the emission cone, degrees (90 Lambertian, 0 a collimated beam).
+    pub cone_deg: f32,
 }
 
 /// Turns an entity so its local −z axis points at a target.

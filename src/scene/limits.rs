@@ -62,3 +62,10 @@ pub const MAX_ENVIRONMENT_WIDTH: usize = 16384;
 /// Height of an environment map, texels. At the largest size the map takes 1.5 GiB of
 /// texels and 0.5 GiB of sampling tables.
 pub const MAX_ENVIRONMENT_HEIGHT: usize = 8192;
+/// Photons emitted per caustic pass (a stored photon takes 32 bytes).
+pub const MAX_PHOTONS: u32 = 1 << 24;
+/// Caustic photon passes.
+pub const MAX_PASSES: u32 = 256;
+/// Photons over all passes of a frame: every pass's map is kept until the camera pass, so
+/// this bounds the map at 2 GiB.
+pub const MAX_PHOTONS_TOTAL: u64 = 1 << 26;

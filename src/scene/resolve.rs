@@ -16,11 +16,11 @@ use crate::scene::components::{
 };
 use crate::scene::limits::*;
 use crate::scene::sequence::{
-    AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, MaterialSpec, SequenceError,
-    SequenceSpec, SpectrumSpec, Strength, TransformSpec,
+    AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, LightSpec, MaterialSpec,
+    SequenceError, SequenceSpec, SpectrumSpec, Strength, TransformSpec,
 };
 use crate::shapes::obj::load_obj;
-use crate::shapes::{emitter_mesh, gem_mesh, Shape};
+use crate::shapes::{emitter_mesh, gem_mesh, EmitterShape, Shape};
 use crate::spectral::colour::xyz;
 use crate::spectral::illuminant;
 use crate::spectral::spectrum::{Smooth, Spectrum};
@@ -480,6 +480,7 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
                 mesh: Arc::new(mesh),
                 spectrum,
                 strength: l.emission.strength,
+                cone_deg: check_cone(&c, &field, l)?,
             },
         ));
         if let Some(t) = l.target {
@@ -658,7 +659,45 @@ fn check_settings(c: &Check, spec: &SequenceSpec) -> Result<(), SequenceError> {
     if !(0.0..1.0).contains(&mt) {
         return Err(c.err("tracer.min_throughput", "must be in [0, 1)"));
     }
+    if let Some(k) = &t.caustics {
+        c.count("tracer.caustics.photons", k.photons, MAX_PHOTONS)?;
+        c.count("tracer.caustics.passes", k.passes, MAX_PASSES)?;
+        if k.photons as u64 * k.passes as u64 > MAX_PHOTONS_TOTAL {
+            return Err(c.err(
+                "tracer.caustics.passes",
+                format!(
+                    "{} photons × {} passes is more than {MAX_PHOTONS_TOTAL} photons in a frame",
+                    k.photons, k.passes
+                ),
+            ));
+        }
+        c.positive("tracer.caustics.radius", k.radius)?;
+    }
     Ok(())
+}
+
+/// A light's emission cone: 0 (a beam) to 90 (Lambertian) degrees. A cone narrower than a
+/// hemisphere needs a flat emitter (its axis is the emitter's normal), and a beam has no
+/// radiance, only a power spread over its cross-section.
+fn check_cone(c: &Check, field: &str, l: &LightSpec) -> Result<f32, SequenceError> {
+    let f = format!("{field}.cone_deg");
+    let cone = c.finite(&f, l.cone_deg)?;
+    if !(0.0..=90.0).contains(&cone) {
+        return Err(c.err(f, format!("{} is out of range: 0 to 90", show(cone))));
+    }
+    if cone < 90.0 && matches!(l.shape, EmitterShape::Sphere { .. }) {
+        return Err(c.err(
+            f,
+            "a cone narrower than 90° needs a flat emitter (Rect or Disk)",
+        ));
+    }
+    if cone == 0.0 && matches!(l.emission.strength, Strength::Radiance(_)) {
+        return Err(c.err(
+            format!("{field}.emission.strength"),
+            "a collimated beam (cone_deg: 0) takes a Power, spread over its cross-section",
+        ));
+    }
+    Ok(cone)
 }
 
 /// The output pattern: empty (the default `<name>.####.exr`), or a plain file name with one

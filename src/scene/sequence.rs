@@ -145,6 +145,28 @@ pub struct TracerSettings {
     pub background: Option<EmissionSpec>,
     /// Added to every random-number key, for independent renders of the same frame.
     pub seed: u64,
+    /// Caustics by progressive photon mapping (`crate::trace::caustics`): `None` (the
+    /// default) renders diffuse surfaces lit directly only, exactly as before.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub caustics: Option<CausticSettings>,
+}
+
+/// Settings of the caustic photon passes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CausticSettings {
+    /// Photons emitted per pass, over all lights.
+    pub photons: u32,
+    /// Gather radius of the first pass, scene units; pass i uses
+    /// `r_i² = r_0² · Π_{k=1..i} (k + α)/(k + 1)` with α = 2/3.
+    pub radius: f32,
+    /// Photon passes; the caustic is the mean of the passes' estimates.
+    #[serde(default = "default_passes")]
+    pub passes: u32,
+}
+
+fn default_passes() -> u32 {
+    4
 }
 
 impl Default for TracerSettings {
@@ -158,6 +180,7 @@ impl Default for TracerSettings {
             shadow_samples: 4,
             background: None,
             seed: 0,
+            caustics: None,
         }
     }
 }
@@ -366,9 +389,22 @@ pub struct LightSpec {
     /// Aim: a flat emitter's −z axis is turned toward this point.
     #[serde(default)]
     pub target: Option<Vec3>,
+    /// Half-angle of the emission cone, degrees: 90 (the default) is a Lambertian area
+    /// light, 0 a collimated beam along the light's −z (as through a slit), values between
+    /// a spot whose radiance falls smoothly to zero at the cone's edge.
+    #[serde(default = "default_cone", skip_serializing_if = "is_default_cone")]
+    pub cone_deg: f32,
     /// Animation.
     #[serde(default)]
     pub animation: Vec<AnimationSpec>,
+}
+
+fn default_cone() -> f32 {
+    90.0
+}
+
+fn is_default_cone(c: &f32) -> bool {
+    *c == 90.0
 }
 
 /// A gem or any other object.

@@ -138,6 +138,84 @@ pub struct Emitter {
     pub cdf: Vec<f32>,
     /// Total area.
     pub area: f32,
+    /// How the emitted radiance depends on direction.
+    pub cone: Cone,
+}
+
+/// The angular profile of an emitter (`cone_deg` of the light).
+///
+/// A spot of half-angle θ_c emits the radiance `L(θ) = L₀ · s(cos θ)` at angle θ from its
+/// normal, with the smoothstep edge `s = t²(3 − 2t)`, `t = (cos θ − cos θ_c)/(cos θ_i −
+/// cos θ_c)` clamped to [0, 1] and θ_i = 0.75 θ_c: inside θ_i it is a Lambertian emitter
+/// (intensity ∝ cos θ), and its radiance falls smoothly to zero at θ_c and stays zero beyond.
+/// `Power(p)` gives `L₀ = p / (A · 2π ∫ s(μ) μ dμ)`, which is p / (πA) at 90°.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Cone {
+    /// Lambertian over the hemisphere (90°): today's area light.
+    Lambert,
+    /// A spot.
+    Spot {
+        /// cos θ_c: zero radiance at and beyond it.
+        cos_outer: f32,
+        /// cos θ_i: full radiance at and within it.
+        cos_inner: f32,
+    },
+    /// A collimated beam along [`Emitter::axis`] (0°): its emission is the irradiance
+    /// `p / A` across the beam, not a radiance, and no camera ray sees its source.
+    Collimated,
+}
+
+impl Cone {
+    /// The cone of a light with half-angle `deg`.
+    pub fn of(deg: f32) -> Cone {
+        if deg >= 90.0 {
+            Cone::Lambert
+        } else if deg <= 0.0 {
+            Cone::Collimated
+        } else {
+            let t = deg.to_radians();
+            Cone::Spot {
+                cos_outer: t.cos(),
+                cos_inner: (0.75 * t).cos(),
+            }
+        }
+    }
+
+    /// The factor `s` of the radiance leaving at `cos θ` from the normal (0 for a beam).
+    #[inline]
+    pub fn profile(&self, cos: f32) -> f32 {
+        match *self {
+            Cone::Lambert => 1.0,
+            Cone::Spot {
+                cos_outer,
+                cos_inner,
+            } => {
+                let t = ((cos - cos_outer) / (cos_inner - cos_outer)).clamp(0.0, 1.0);
+                t * t * (3.0 - 2.0 * t)
+            }
+            Cone::Collimated => 0.0,
+        }
+    }
+
+    /// `2π ∫ s(μ) μ dμ` over the hemisphere: the power per unit area and unit radiance
+    /// (π for a Lambertian emitter), by the midpoint rule in μ = cos θ.
+    pub fn projected_solid_angle(&self) -> f32 {
+        match self {
+            Cone::Lambert => std::f32::consts::PI,
+            Cone::Collimated => 1.0,
+            Cone::Spot { cos_outer, .. } => {
+                let n = 4096;
+                let h = (1.0 - cos_outer) / n as f32;
+                let sum: f64 = (0..n)
+                    .map(|k| {
+                        let mu = cos_outer + (k as f32 + 0.5) * h;
+                        (self.profile(mu) * mu) as f64
+                    })
+                    .sum();
+                (2.0 * std::f64::consts::PI * sum * h as f64) as f32
+            }
+        }
+    }
 }
 
 impl Emitter {
@@ -153,6 +231,30 @@ impl Emitter {
         let su = v.sqrt();
         let p = a * (1.0 - su) + b * (su * (1.0 - w)) + c * (su * w);
         (p, self.normals[i])
+    }
+
+    /// The beam direction of a flat emitter: its (first triangle's) normal.
+    #[inline]
+    pub fn axis(&self) -> Vec3 {
+        self.normals[0]
+    }
+
+    /// Whether `q`, a point in the emitter's plane, lies on one of its triangles
+    /// (barycentric test with a tolerance of 10⁻⁵ of an edge).
+    pub fn contains(&self, q: Vec3) -> bool {
+        self.tris.iter().any(|&[a, b, c]| {
+            let (e0, e1, v) = (b - a, c - a, q - a);
+            let (d00, d01, d11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+            let (d20, d21) = (v.dot(e0), v.dot(e1));
+            let den = d00 * d11 - d01 * d01;
+            if den <= 0.0 {
+                return false;
+            }
+            let y = (d11 * d20 - d01 * d21) / den;
+            let z = (d00 * d21 - d01 * d20) / den;
+            let tol = -1e-5;
+            y >= tol && z >= tol && y + z <= 1.0 - tol
+        })
     }
 }
 
@@ -290,6 +392,9 @@ pub struct FrameScene {
     pub environment: Option<Arc<Environment>>,
     /// The camera.
     pub camera: CameraFrame,
+    /// Bounding spheres (centre, radius) of the dielectrics and mirrors, toward which
+    /// caustic photons are emitted.
+    pub specular_bounds: Vec<(Vec3, f32)>,
     /// Seconds spent building the BVH.
     pub bvh_seconds: f64,
 }
@@ -446,9 +551,13 @@ pub fn extract_cancellable(
                 acc
             })
             .collect();
-        let radiance = match l.strength {
-            Strength::Radiance(r) => r,
-            Strength::Power(p) => p / (std::f32::consts::PI * area),
+        let cone = Cone::of(l.cone_deg);
+        let radiance = match (l.strength, cone) {
+            (Strength::Radiance(r), _) => r,
+            (Strength::Power(p), Cone::Lambert) => p / (std::f32::consts::PI * area),
+            // A beam's emission is its irradiance across the beam.
+            (Strength::Power(p), Cone::Collimated) => p / area,
+            (Strength::Power(p), c) => p / (c.projected_solid_angle() * area),
         };
         let spectrum = l.spectrum.scale(radiance);
         has_smooth_emission |= !spectrum.smooth.is_zero();
@@ -461,10 +570,12 @@ pub fn extract_cancellable(
             tris: wt,
             cdf,
             area,
+            cone,
         });
     }
 
     let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
+    let mut specular_bounds = Vec::new();
     for (t, g) in &gems {
         if cancelled() {
             return None;
@@ -486,7 +597,19 @@ pub fn extract_cancellable(
                 albedo: Box::new(*albedo),
             },
         });
-        push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
+        let wt = push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
+        if !matches!(g.material, Material::Diffuse { .. }) && !wt.is_empty() {
+            let (lo, hi) = wt.iter().flatten().fold(
+                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                |(lo, hi), &p| (lo.min(p), hi.max(p)),
+            );
+            let c = 0.5 * (lo + hi);
+            let r = wt
+                .iter()
+                .flatten()
+                .fold(0.0f32, |r, p| r.max(p.distance(c)));
+            specular_bounds.push((c, r * (1.0 + 1e-4) + 1e-6));
+        }
     }
 
     if cancelled() {
@@ -543,6 +666,7 @@ pub fn extract_cancellable(
                 .focus_distance
                 .unwrap_or(cam.position.distance(cam.target)),
         },
+        specular_bounds,
         bvh_seconds,
     })
 }

@@ -3,6 +3,7 @@
 //! the dispersive Whitted tracer of Sun et al. that runs on it. Uses [`crate::spectral`];
 //! knows nothing of files or of the ECS world beyond the extraction.
 
+pub mod caustics;
 pub mod environment;
 pub mod frame_scene;
 pub mod sampler;

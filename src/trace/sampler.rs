@@ -22,6 +22,9 @@ pub enum Purpose {
     Wavelength = 3,
     /// Points on lights for shadow rays.
     Light = 4,
+    /// Everything a caustic photon draws: its light, origin, direction, jitter and
+    /// Russian-roulette choices, in the order it meets them.
+    Photon = 5,
 }
 
 /// The random stream of one camera sample.
@@ -42,6 +45,28 @@ impl Sampler {
             key,
             light_counter: 0,
         }
+    }
+
+    /// The stream of caustic photon `index` of photon pass `pass`. The frame number is left
+    /// out on purpose: a photon whose path meets only what does not move draws the same
+    /// numbers every frame, so the static part of a turntable's caustic does not flicker.
+    /// The key is salted so no photon shares a camera sample's stream.
+    pub fn photon(seed: u64, pass: u32, index: u32) -> Sampler {
+        let key = mix64(
+            mix64(mix64(seed ^ 0x6a09_e667_f3bc_c909) ^ 0x5048_4f54_4f4e)
+                ^ ((pass as u64) << 32 | index as u64),
+        );
+        Sampler {
+            key,
+            light_counter: 0,
+        }
+    }
+
+    /// The next number of a photon's stream.
+    #[inline]
+    pub fn next_photon(&mut self) -> f32 {
+        self.light_counter += 1;
+        self.get(Purpose::Photon, self.light_counter)
     }
 
     /// A uniform number in [0, 1) for `purpose` and `index`.

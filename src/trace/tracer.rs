@@ -44,8 +44,9 @@ use crate::spectral::colour::{cmf, xyz_smooth_product};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
 use crate::spectral::spectrum::Smooth;
+use crate::trace::caustics::{mean_visible, PhotonMap};
 use crate::trace::environment::{basis, Environment};
-use crate::trace::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
+use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its spectral throughput.
@@ -146,6 +147,8 @@ pub struct Tracer<'a> {
     settings: &'a TracerSettings,
     band: f32,
     stop: &'a AtomicUsize,
+    /// The frame's caustic photons, gathered at white rays' diffuse hits.
+    caustics: Option<&'a PhotonMap>,
 }
 
 impl<'a> Tracer<'a> {
@@ -167,7 +170,14 @@ impl<'a> Tracer<'a> {
             settings,
             band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
             stop,
+            caustics: None,
         }
+    }
+
+    /// The tracer gathering `map`'s caustic photons at diffuse hits.
+    pub fn with_caustics(mut self, map: Option<&'a PhotonMap>) -> Tracer<'a> {
+        self.caustics = map;
+        self
     }
 
     /// Whether the render is being stopped: one relaxed load, cheap enough per ray.
@@ -284,7 +294,10 @@ impl<'a> Tracer<'a> {
         match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
-                    w.out.xyz += white_emission(&s.lights[*light as usize].emission, &r.throughput);
+                    let e = &s.lights[*light as usize];
+                    // A spot's radiance falls off with angle; a beam's source is unseen.
+                    let seen = e.cone.profile(-r.d.dot(normal));
+                    w.out.xyz += seen * white_emission(&e.emission, &r.throughput);
                 }
             }
             Surface::Mirror { reflectance } => {
@@ -317,6 +330,11 @@ impl<'a> Tracer<'a> {
                     if c != Vec3::ZERO {
                         w.out.xyz += basis().xyz_matrix(&tp) * c;
                     }
+                }
+                // Light that came through specular objects, from the photons (the map's
+                // XYZ already holds the albedo).
+                if let Some(map) = self.caustics {
+                    w.out.xyz += mean_visible(&r.throughput) * map.radiance(p, ns);
                 }
             }
             Surface::Dielectric {
@@ -524,8 +542,10 @@ impl<'a> Tracer<'a> {
         match &s.surfaces[surface as usize] {
             Surface::Emitter { light } => {
                 if entering {
-                    let e = &s.lights[*light as usize].emission;
-                    w.out.xyz += (r.throughput * self.mono_emission(e, &r)) * cmf(r.lambda);
+                    let l = &s.lights[*light as usize];
+                    let seen = l.cone.profile(-r.d.dot(normal));
+                    let e = &l.emission;
+                    w.out.xyz += (seen * r.throughput * self.mono_emission(e, &r)) * cmf(r.lambda);
                 }
             }
             Surface::Mirror { reflectance } => {
@@ -593,12 +613,22 @@ impl<'a> Tracer<'a> {
     /// The direct-lighting factor of light `j` at a Lambertian point: the estimate of
     /// `(1/π) ∫ V cos θ_p cos θ_l / r² dA` with `shadow_samples` stratified area samples, so
     /// that reflected radiance = albedo · emitted radiance · factor.
+    ///
+    /// A spot weights each sample by its profile `s(cos θ_l)`. A collimated beam is
+    /// exact and noiseless: its emission is the irradiance E across the beam, so the
+    /// factor is `cos θ_p / π` where the point, projected back along the beam onto the
+    /// emitter's plane, lands on the emitter unoccluded, and zero elsewhere.
     fn direct(&self, p: Vec3, ns: Vec3, j: usize, w: &mut Walk) -> f32 {
         let s = self.scene;
         let e = &s.lights[j];
         let m = self.settings.shadow_samples;
         let eps = offset(p);
         let o = p + ns * eps;
+        match e.cone {
+            Cone::Lambert => {}
+            Cone::Collimated => return self.beam_direct(o, ns, e, w),
+            Cone::Spot { .. } => return self.spot_direct(o, ns, e, w),
+        }
         let mut g = 0.0;
         for k in 0..m {
             if self.cancelled() {
@@ -619,6 +649,58 @@ impl<'a> Tracer<'a> {
             w.n.shadow_rays += 1;
             if !s.occluded(o, wn, dist * (1.0 - 1e-4) - eps) {
                 g += cos_p * cos_l / d2;
+            }
+        }
+        g * e.area / (m as f32 * PI)
+    }
+
+    /// [`Tracer::direct`] of a collimated beam from the offset point `o`.
+    fn beam_direct(&self, o: Vec3, ns: Vec3, e: &Emitter, w: &mut Walk) -> f32 {
+        let a = e.axis();
+        let back = -a;
+        let cos_p = ns.dot(back);
+        if cos_p <= 0.0 {
+            return 0.0;
+        }
+        // Distance back along the beam to the emitter's plane.
+        let t = (e.tris[0][0] - o).dot(a) / back.dot(a);
+        if t <= 0.0 || !e.contains(o + back * t) {
+            return 0.0;
+        }
+        w.n.rays += 1;
+        w.n.shadow_rays += 1;
+        if self.scene.occluded(o, back, t * (1.0 - 1e-4)) {
+            return 0.0;
+        }
+        cos_p / PI
+    }
+
+    /// [`Tracer::direct`] of a spot: area samples weighted by its profile.
+    fn spot_direct(&self, o: Vec3, ns: Vec3, e: &Emitter, w: &mut Walk) -> f32 {
+        let s = self.scene;
+        let m = self.settings.shadow_samples;
+        let eps = offset(o);
+        let mut g = 0.0;
+        for k in 0..m {
+            if self.cancelled() {
+                break;
+            }
+            let u = (k as f32 + w.sampler.next_light()) / m as f32;
+            let (q, nl) = e.sample(u, w.sampler.next_light(), w.sampler.next_light());
+            let to = q - o;
+            let d2 = to.length_squared();
+            let dist = d2.sqrt();
+            let wn = to / dist;
+            let cos_p = ns.dot(wn);
+            let cos_l = -nl.dot(wn);
+            let prof = e.cone.profile(cos_l);
+            if cos_p <= 0.0 || cos_l <= 0.0 || prof <= 0.0 {
+                continue;
+            }
+            w.n.rays += 1;
+            w.n.shadow_rays += 1;
+            if !s.occluded(o, wn, dist * (1.0 - 1e-4) - eps) {
+                g += prof * cos_p * cos_l / d2;
             }
         }
         g * e.area / (m as f32 * PI)
