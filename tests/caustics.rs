@@ -52,3 +52,260 @@ fn caustic_energy_through_a_slab_is_the_two_interface_transmittance() {
     assert!(st.stored > 150_000, "{st:?}");
     assert!((y - t).abs() < 0.01 * t, "deposited {y}, expected {t}");
 }
+
+#[test]
+fn a_beam_through_an_oblique_slab_lands_displaced_by_the_lateral_shift() {
+    let (theta, n, h) = (40f64.to_radians(), 1.5f64, 0.4f64);
+    let (map, _) = photons(&slab_scene("Constant(1.5)", 40.0, 50_000));
+    let tt = (theta.sin() / n).asin();
+    // d = h sin(θ − θ_t) / cos θ_t, toward +x for a slab turned by +θ about z.
+    let shift = h * (theta - tt).sin() / tt.cos();
+    let (mut sx, mut sw) = (0.0f64, 0.0f64);
+    for p in map.photons() {
+        if (p.p.x as f64 - shift).abs() < 0.1 {
+            sx += p.p.x as f64 * p.xyz.y as f64;
+            sw += p.xyz.y as f64;
+        }
+    }
+    assert!(sw > 0.5, "little power near the shifted spot: {sw}");
+    let x = sx / sw;
+    assert!(
+        (x - shift).abs() < 2e-3,
+        "landed at x = {x}, lateral shift {shift}"
+    );
+}
+
+#[test]
+fn a_collimated_beam_lights_a_floor_exactly_and_the_caustic_matches_the_transmittance() {
+    // No slab: the floor under the beam is lit directly, E = p / A, L = ρE/π, no noise.
+    let ron = "(name: \"beam\", output: (resolution: (8, 8)), tracer: (spp: 2),
+          camera: (position: (0, -0.5, 3), target: (0, -1, 0), fov_deg: 4),
+          lights: [(shape: Rect(width: 0.5, height: 0.5), cone_deg: 0,
+                    emission: (spectrum: E, strength: Power(1.0)),
+                    transform: (translation: (0, 2, 0)), target: (0, 0, 0))],
+          gems: [(shape: Slab(width: 20, height: 0.1, depth: 20), material: Diffuse(albedo: Constant(1.0)),
+                  transform: (translation: (0, -1.05, 0)))])";
+    let (film, _) = crate::util::render(ron, 0);
+    let y = |f: &gemfire::output::film::Film, x: usize, yy: usize| {
+        crate::util::xy_of_rgb(f.rgba[yy * 8 + x]).2 as f64
+    };
+    let want = 1.0 / (0.25 * std::f64::consts::PI);
+    for (x, yy) in [(3, 3), (4, 4), (3, 4), (4, 3)] {
+        let v = y(&film, x, yy);
+        assert!(
+            (v - want).abs() < 1e-3 * want,
+            "pixel {x},{yy}: {v} vs {want}"
+        );
+    }
+    // Through a slab (the floor in the slab's shadow for the direct beam): the caustic.
+    let ron = ron
+        .replace(
+            "tracer: (spp: 2)",
+            "tracer: (spp: 1, max_depth: 30, caustics: Some(photons: 400000, radius: 0.05, passes: 1))",
+        )
+        .replace(
+            "gems: [",
+            "gems: [(shape: Slab(width: 2, height: 0.4, depth: 2), material: Dielectric(index: Constant(1.5))), ",
+        );
+    let (film, rec) = crate::util::render(&ron, 0);
+    let r = 0.04f64;
+    let want = want * (1.0 - r) / (1.0 + r);
+    let mean: f64 = [(3, 3), (4, 4), (3, 4), (4, 3)]
+        .iter()
+        .map(|&(x, yy)| y(&film, x, yy))
+        .sum::<f64>()
+        / 4.0;
+    assert!(
+        (mean - want).abs() < 0.02 * want,
+        "caustic {mean} vs {want}"
+    );
+    assert_eq!(rec.counters.photons, 400_000);
+    assert!(rec.counters.photons_stored > 300_000, "{:?}", rec.counters);
+}
+
+/// The prism of `sequences/prism-wall.ron`: SF11, apex 60°, height 1.2, at the origin.
+const APEX: f64 = 60.0;
+const PRISM_H: f64 = 1.2;
+
+type V2 = (f64, f64);
+
+fn refract2(d: V2, n: V2, eta: f64) -> V2 {
+    // n faces the incoming ray (d · n < 0).
+    let c = -(d.0 * n.0 + d.1 * n.1);
+    let k = 1.0 - eta * eta * (1.0 - c * c);
+    assert!(k >= 0.0, "total internal reflection");
+    let a = eta * c - k.sqrt();
+    (eta * d.0 + a * n.0, eta * d.1 + a * n.1)
+}
+
+fn hit_plane(o: V2, d: V2, n: V2, p: V2) -> V2 {
+    let t = ((p.0 - o.0) * n.0 + (p.1 - o.1) * n.1) / (d.0 * n.0 + d.1 * n.1);
+    (o.0 + t * d.0, o.1 + t * d.1)
+}
+
+/// Snell's law through the prism's two faces at index `n`, then onto the wall (centre
+/// `c`, unit normal `wn` facing the prism): the landing point's coordinate along the wall
+/// tangent `u`.
+fn landing(o: V2, d: V2, n: f64, c: V2, wn: V2, u: V2) -> f64 {
+    let half = (APEX / 2.0).to_radians();
+    let apex = (0.0, PRISM_H / 2.0);
+    let left = (-half.cos(), half.sin());
+    let right = (half.cos(), half.sin());
+    let p1 = hit_plane(o, d, left, apex);
+    let d1 = refract2(d, left, 1.0 / n);
+    let p2 = hit_plane(p1, d1, right, apex);
+    let d2 = refract2(d1, (-right.0, -right.1), n);
+    let p3 = hit_plane(p2, d2, wn, c);
+    (p3.0 - c.0) * u.0 + (p3.1 - c.1) * u.1
+}
+
+/// The beam (origin, unit direction), the wall (centre, normal, tangent) of a prism-wall
+/// scene, read from its light and its second object.
+fn geometry(s: &gemfire::scene::sequence::SequenceSpec) -> (V2, V2, V2, V2, V2) {
+    let l = &s.lights[0];
+    let o = (
+        l.transform.translation.x as f64,
+        l.transform.translation.y as f64,
+    );
+    let t = l.target.unwrap();
+    let d = (t.x as f64 - o.0, t.y as f64 - o.1);
+    let len = d.0.hypot(d.1);
+    let w = &s.gems[1].transform;
+    let phi = (w.rotation_deg.z as f64).to_radians();
+    // The slab's +y face (0.01 above its centre) turned by φ about z.
+    let wn = (-phi.sin(), phi.cos());
+    let c = (
+        w.translation.x as f64 + 0.01 * wn.0,
+        w.translation.y as f64 + 0.01 * wn.1,
+    );
+    (o, (d.0 / len, d.1 / len), c, wn, (phi.cos(), phi.sin()))
+}
+
+/// Photon landing coordinates along the wall tangent, with their luminance.
+fn wall_hits(map: &PhotonMap, c: V2, u: V2) -> Vec<(f64, f64)> {
+    map.photons()
+        .iter()
+        .map(|p| {
+            (
+                (p.p.x as f64 - c.0) * u.0 + (p.p.y as f64 - c.1) * u.1,
+                p.xyz.y as f64,
+            )
+        })
+        .collect()
+}
+
+fn prism_wall_with(spectrum: &str, beam: &str, photons: u32) -> (PhotonMap, V2, V2, V2, V2, V2) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/sequences/prism-wall.ron");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.contains("spectrum: D65"),
+        "prism-wall.ron lights with D65"
+    );
+    let mut text = text.replace("spectrum: D65", &format!("spectrum: {spectrum}"));
+    if !beam.is_empty() {
+        let a = text.find("shape: Rect(").unwrap();
+        let b = a + text[a..].find(')').unwrap() + 1;
+        text.replace_range(a..b, beam);
+    }
+    let re = with_photons(&text, photons);
+    let (fs, t) = frame_scene(&re);
+    let spec = gemfire::scene::sequence::parse(&re, "<test>").unwrap();
+    let (o, d, c, wn, u) = geometry(&spec);
+    let k = t.caustics.unwrap();
+    let (map, _) = build(&fs, &t, &k, &NEVER, &|_, _| {}).unwrap();
+    (map, o, d, c, wn, u)
+}
+
+/// The sequence text with its photon count replaced.
+fn with_photons(text: &str, photons: u32) -> String {
+    let a = text.find("photons: ").unwrap() + "photons: ".len();
+    let b = a + text[a..].find(',').unwrap();
+    let mut t = text.to_string();
+    t.replace_range(a..b, &photons.to_string());
+    t
+}
+
+fn sf11(lambda: f64) -> f64 {
+    gemfire::spectral::dispersion::preset("sf11")
+        .unwrap()
+        .model
+        .n(lambda)
+}
+
+#[test]
+fn hydrogen_lines_through_the_prism_land_on_the_wall_at_the_analytic_deviations() {
+    let (map, o, d, c, wn, u) = prism_wall_with(
+        "Lines([(486.1, 1.0), (656.3, 1.0)])",
+        "shape: Rect(width: 0.1, height: 0.001)",
+        20_000,
+    );
+    let at = |l: f64| landing(o, d, sf11(l), c, wn, u);
+    let width = (at(380.0) - at(780.0)).abs();
+    let hits = wall_hits(&map, c, u);
+    for l in [486.1, 656.3] {
+        let want = at(l);
+        let near: Vec<&(f64, f64)> = hits
+            .iter()
+            .filter(|h| (h.0 - want).abs() < 0.1 * width)
+            .collect();
+        let w: f64 = near.iter().map(|h| h.1).sum();
+        assert!(w > 0.0, "no light near {l} nm");
+        let mean = near.iter().map(|h| h.0 * h.1).sum::<f64>() / w;
+        assert!(
+            (mean - want).abs() < 0.02 * width,
+            "{l} nm lands at {mean}, analytic {want} (spectrum width {width})"
+        );
+    }
+    // Red is deviated least: on the wall it lies toward the undeviated side.
+    assert!((at(656.3) - at(486.1)).abs() > 0.2 * width);
+}
+
+#[test]
+fn a_sodium_beam_through_the_prism_makes_two_lines_in_the_ratio_one_to_two() {
+    use gemfire::spectral::illuminant::{NA_D1, NA_D2};
+    let (map, o, d, c, wn, u) =
+        prism_wall_with("Sodium", "shape: Rect(width: 0.1, height: 0.00001)", 20_000);
+    let at = |l: f32| landing(o, d, sf11(l as f64), c, wn, u);
+    let (u1, u2) = (at(NA_D1), at(NA_D2));
+    let sep = (u1 - u2).abs();
+    assert!(sep > 1e-4, "lines {sep} apart");
+    let hits = wall_hits(&map, c, u);
+    let near = |want: f64| -> f64 {
+        hits.iter()
+            .filter(|h| (h.0 - want).abs() < 0.25 * sep)
+            .map(|h| h.1)
+            .sum()
+    };
+    let (p1, p2) = (near(u1), near(u2));
+    let around: f64 = hits
+        .iter()
+        .filter(|h| (h.0 - u1).abs() < 5.0 * sep)
+        .map(|h| h.1)
+        .sum();
+    // Exactly two lines: all the light near them sits on one of the two.
+    assert!(p1 + p2 > 0.999 * around, "{p1} + {p2} of {around}");
+    let ratio = p1 / p2;
+    assert!((ratio - 0.5).abs() < 0.02, "D1:D2 = {ratio}");
+}
+
+#[test]
+fn photon_maps_are_bit_identical_across_thread_counts() {
+    let ron = slab_scene("Preset(\"sf11\")", 25.0, 30_000);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let (map, st) = photons(&ron);
+                let (film, _) = crate::util::render(&ron, 0);
+                (map.photons().to_vec(), st.stored, film.rgba)
+            })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.1 > 1000);
+    assert_eq!(a.0, b.0);
+    assert_eq!(a.1, b.1);
+    let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a.2), bits(&b.2));
+}

@@ -83,7 +83,7 @@ pub struct PhotonStats {
     pub seconds: f64,
 }
 
-/// The stored photons of all passes in a uniform hash grid of cell r₀.
+/// The stored photons of all passes in a uniform hash grid of cell 2 r₀.
 pub struct PhotonMap {
     photons: Vec<Photon>,
     /// Bucket b holds `photons[starts[b]..starts[b + 1]]`.
@@ -144,11 +144,11 @@ impl PhotonMap {
     /// The caustic radiance (XYZ) leaving a Lambertian point `x` with normal `n` (on the
     /// side the viewer is): the mean over passes of the disk-kernel estimates.
     pub fn radiance(&self, x: Vec3, n: Vec3) -> Vec3 {
-        let r0 = self.cell;
+        let r0 = 0.5 * self.cell;
         let lo = self.cell_of(x - Vec3::splat(r0));
         let hi = self.cell_of(x + Vec3::splat(r0));
-        // At most 2 cells per axis (cell = r₀ ≥ r_i); a bucket shared by two cells is
-        // visited once.
+        // At most 2 cells per axis (cell = 2 r₀, r₀ ≥ r_i); a bucket shared by two cells
+        // is visited once.
         let mut buckets = [usize::MAX; 8];
         let mut k = 0;
         for cx in lo[0]..=hi[0] {
@@ -316,7 +316,7 @@ fn grid(photons: Vec<Photon>, caustics: &CausticSettings) -> PhotonMap {
     let mut map = PhotonMap {
         photons: Vec::new(),
         starts: vec![0; size + 1],
-        cell: caustics.radius,
+        cell: 2.0 * caustics.radius,
         mask: size as u64 - 1,
         radii2: pass_radii2(caustics.radius, caustics.passes),
     };
@@ -409,7 +409,7 @@ impl PhotonTracer<'_> {
         let per = e.area * nl as f32 / self.n as f32;
         let (d, factor) = match e.cone {
             Cone::Collimated => {
-                let d = e.axis();
+                let d = e.axis;
                 if !fs
                     .specular_bounds
                     .iter()

@@ -140,6 +140,10 @@ pub struct Emitter {
     pub area: f32,
     /// How the emitted radiance depends on direction.
     pub cone: Cone,
+    /// The direction of emission of a flat emitter, its local −z turned by its transform
+    /// (exact, where the normal of a thin triangle in world coordinates is not: a beam
+    /// 10⁻⁵ wide far from the origin would be tilted by degrees).
+    pub axis: Vec3,
 }
 
 /// The angular profile of an emitter (`cone_deg` of the light).
@@ -231,12 +235,6 @@ impl Emitter {
         let su = v.sqrt();
         let p = a * (1.0 - su) + b * (su * (1.0 - w)) + c * (su * w);
         (p, self.normals[i])
-    }
-
-    /// The beam direction of a flat emitter: its (first triangle's) normal.
-    #[inline]
-    pub fn axis(&self) -> Vec3 {
-        self.normals[0]
     }
 
     /// Whether `q`, a point in the emitter's plane, lies on one of its triangles
@@ -571,6 +569,7 @@ pub fn extract_cancellable(
             cdf,
             area,
             cone,
+            axis: (t.rotation * Vec3::NEG_Z).normalize(),
         });
     }
 

@@ -656,7 +656,7 @@ impl<'a> Tracer<'a> {
 
     /// [`Tracer::direct`] of a collimated beam from the offset point `o`.
     fn beam_direct(&self, o: Vec3, ns: Vec3, e: &Emitter, w: &mut Walk) -> f32 {
-        let a = e.axis();
+        let a = e.axis;
         let back = -a;
         let cos_p = ns.dot(back);
         if cos_p <= 0.0 {
