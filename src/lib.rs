@@ -12,7 +12,8 @@
 //!   animation systems;
 //! - [`shapes`]: built-in solids, the brilliant, the cut library, crystal forms, OBJ and
 //!   GemCAD meshes;
-//! - [`trace`]: the flat frame scene, the sampler, the environment and the tracer;
+//! - [`trace`]: the flat frame scene, the sampler, the environment, the tracer and the
+//!   caustic photon passes;
 //! - [`output`]: film and EXR, statistics, previews, sheets, heat maps, progress lines;
 //! - at the top, the run itself: [`render`] (the frame loop), [`frames`] (frame lists and
 //!   farm shards) and [`input`] (safe reading of user files).

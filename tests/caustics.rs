@@ -309,3 +309,86 @@ fn photon_maps_are_bit_identical_across_thread_counts() {
     let bits = |v: &[[f32; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&a.2), bits(&b.2));
 }
+
+#[test]
+fn caustic_settings_and_cones_are_checked_naming_the_field() {
+    let base = |tracer: &str, light: &str| {
+        format!(
+            "(name: \"x\", tracer: ({tracer}), camera: (position: (0, 0, 5)),
+              lights: [(shape: {light}, emission: (spectrum: D65, strength: Power(1.0)))])"
+        )
+    };
+    let err = |ron: String| {
+        let spec = gemfire::scene::sequence::parse(&ron, "<test>").unwrap();
+        match gemfire::scene::resolve::resolve(spec, "<test>", std::path::Path::new(".")) {
+            Ok(_) => panic!("accepted: {ron}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let rect = "Rect(width: 1, height: 1)";
+    for (tracer, light, field) in [
+        (
+            "caustics: Some(photons: 0, radius: 0.1)",
+            rect.to_string(),
+            "tracer.caustics.photons",
+        ),
+        (
+            "caustics: Some(photons: 10, radius: 0.1, passes: 300)",
+            rect.to_string(),
+            "tracer.caustics.passes",
+        ),
+        (
+            "caustics: Some(photons: 16777216, radius: 0.1, passes: 256)",
+            rect.to_string(),
+            "tracer.caustics.passes",
+        ),
+        (
+            "caustics: Some(photons: 10, radius: -1)",
+            rect.to_string(),
+            "tracer.caustics.radius",
+        ),
+        ("", format!("{rect}, cone_deg: 120"), "lights[0].cone_deg"),
+        (
+            "",
+            "Sphere(radius: 1), cone_deg: 30".to_string(),
+            "lights[0].cone_deg",
+        ),
+    ] {
+        let e = err(base(tracer, &light));
+        assert!(e.contains(field), "{field}: {e}");
+    }
+    let beam = "(name: \"x\", camera: (position: (0, 0, 5)),
+        lights: [(shape: Rect(width: 1, height: 1), cone_deg: 0,
+                  emission: (spectrum: D65, strength: Radiance(1.0)))])";
+    assert!(err(beam.to_string()).contains("lights[0].emission.strength"));
+    // `None` and the plain form parse; the default is off.
+    for c in ["caustics: None", "caustics: (photons: 10, radius: 0.1)", ""] {
+        let s = scene(&base(c, rect));
+        assert_eq!(
+            s.spec.tracer.caustics.is_some(),
+            c.contains("photons"),
+            "{c}"
+        );
+    }
+}
+
+#[test]
+fn a_spot_is_lambertian_inside_and_dark_outside_its_cone() {
+    use gemfire::trace::frame_scene::Cone;
+    let c = Cone::of(30.0);
+    assert_eq!(c.profile(1.0), 1.0);
+    assert_eq!(c.profile((22.0f32).to_radians().cos()), 1.0);
+    assert_eq!(c.profile((30.0f32).to_radians().cos()), 0.0);
+    assert_eq!(c.profile((60.0f32).to_radians().cos()), 0.0);
+    let mid = c.profile((26.25f32).to_radians().cos());
+    assert!(mid > 0.3 && mid < 0.7, "{mid}");
+    // 2π ∫ s μ dμ lies between the inner and the outer cone's π sin²θ.
+    let w = c.projected_solid_angle();
+    let pi = std::f32::consts::PI;
+    assert!(
+        w > pi * (22.5f32).to_radians().sin().powi(2) && w < pi * 0.25,
+        "{w}"
+    );
+    assert_eq!(Cone::of(90.0), Cone::Lambert);
+    assert_eq!(Cone::of(0.0), Cone::Collimated);
+}

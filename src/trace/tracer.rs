@@ -26,6 +26,12 @@
 //! per-thread [`Scratch`], and the mono rays of one split sit next to each other on their
 //! stack, ready to be traced as a wavelength bundle.
 //!
+//! **Caustics.** With `tracer.caustics` on, a white ray's diffuse hit also adds the radiance
+//! of the frame's caustic photons near it ([`crate::trace::caustics`]): light that reached the
+//! surface through specular objects, which shadow rays cannot find. Lights may be spots
+//! (their radiance weighted by the cone's profile, seen and in shadow rays) or collimated
+//! beams, whose direct light is one exact shadow ray back along the beam.
+//!
 //! **Cancellation.** A stop flag is polled with a relaxed atomic load (a plain load on
 //! x86-64 and aarch64) per popped ray, per light of a diffuse hit, per shadow sample and per
 //! stratum of a split, so no setting (sample counts, thousands of lights, deep trees) keeps
