@@ -392,3 +392,24 @@ fn a_spot_is_lambertian_inside_and_dark_outside_its_cone() {
     assert_eq!(Cone::of(90.0), Cone::Lambert);
     assert_eq!(Cone::of(0.0), Cone::Collimated);
 }
+
+#[test]
+fn a_wide_beam_sends_its_photons_at_a_small_gem_with_the_right_power() {
+    // A 6 × 6 beam of power 1 over a 0.2 glass cube: photons start in the cube's
+    // cross-section disk, yet carry the power of the beam's 0.04 / 36 that meets its top.
+    let ron = slab_scene("Constant(1.5)", 0.0, 100_000)
+        .replace(
+            "Rect(width: 0.04, height: 0.04)",
+            "Rect(width: 6, height: 6)",
+        )
+        .replace("Slab(width: 2, height: 0.4, depth: 2)", "Cube(size: 0.2)");
+    let (map, st) = photons(&ron);
+    let y: f64 = map.photons().iter().map(|p| p.xyz.y as f64).sum();
+    let r = 0.04f64;
+    let want = 0.04 / 36.0 * (1.0 - r) / (1.0 + r);
+    assert!(st.stored > 30_000, "{st:?}");
+    assert!(
+        (y - want).abs() < 0.01 * want,
+        "deposited {y}, expected {want}"
+    );
+}

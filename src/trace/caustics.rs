@@ -10,8 +10,10 @@
 //! photon carries the flux `Φ = L_e(λ) s(cos θ) cos θ · A · L / (p(ω) · N)`; light paths of
 //! the form light → specular⁺ → diffuse must first meet a specular object, so restricting
 //! the directions loses none of them. A collimated beam's photons leave along its axis
-//! from uniform points, each with `Φ = E(λ) · A · L / N` (E the beam's irradiance), and
-//! those whose line misses every sphere are not traced.
+//! from uniform points, each with `Φ = E(λ) · A · L / N` (E the beam's irradiance), those
+//! whose line misses every sphere not traced; a beam wider than the spheres' cross-sections
+//! instead samples a point in one sphere's cross-section disk (kept if on the emitter), with
+//! the mixture area pdf `p(q) = (1/K) Σ_k [q in disk k] / (π r_k²)`, `Φ = E L / (p N)`.
 //!
 //! **Split once.** A photon is traced with the eye's rules: a white photon carries its
 //! light's composite spectrum (smooth part and lines) times a smooth throughput; on first
@@ -405,19 +407,46 @@ impl PhotonTracer<'_> {
         let nl = fs.lights.len();
         let j = ((rng.next_photon() * nl as f32) as usize).min(nl - 1);
         let e = &fs.lights[j];
-        let (q, n_l) = e.sample(rng.next_photon(), rng.next_photon(), rng.next_photon());
+        let (mut q, n_l) = e.sample(rng.next_photon(), rng.next_photon(), rng.next_photon());
         let per = e.area * nl as f32 / self.n as f32;
         let (d, factor) = match e.cone {
             Cone::Collimated => {
                 let d = e.axis;
-                if !fs
-                    .specular_bounds
-                    .iter()
-                    .any(|&(c, r)| hits_sphere(q, d, c, r))
-                {
-                    return 0;
+                let discs: f32 = fs.specular_bounds.iter().map(|b| PI * b.1 * b.1).sum();
+                if discs < e.area {
+                    // A beam wider than its targets: a point uniform in the cross-section
+                    // disk of one sphere (chosen uniformly), kept if it lies on the emitter;
+                    // its area pdf is the mixture (1/K) Σ_k [in disk k] / (π r_k²).
+                    let k_n = fs.specular_bounds.len();
+                    let k = ((rng.next_photon() * k_n as f32) as usize).min(k_n - 1);
+                    let (p0, a) = (e.tris[0][0], d);
+                    let project = |c: Vec3| c - (c - p0).dot(a) * a;
+                    let (c, r) = fs.specular_bounds[k];
+                    let (t, b) = a.any_orthonormal_pair();
+                    let (rad, phi) = (r * rng.next_photon().sqrt(), 2.0 * PI * rng.next_photon());
+                    let qd = project(c) + rad * (phi.cos() * t + phi.sin() * b);
+                    if !e.contains(qd) {
+                        return 0;
+                    }
+                    let pdf: f32 = fs
+                        .specular_bounds
+                        .iter()
+                        .filter(|&&(c, r)| project(c).distance_squared(qd) <= r * r)
+                        .map(|&(_, r)| 1.0 / (PI * r * r))
+                        .sum::<f32>()
+                        / k_n as f32;
+                    q = qd;
+                    (d, nl as f32 / (pdf * self.n as f32))
+                } else {
+                    if !fs
+                        .specular_bounds
+                        .iter()
+                        .any(|&(c, r)| hits_sphere(q, d, c, r))
+                    {
+                        return 0;
+                    }
+                    (d, per)
                 }
-                (d, per)
             }
             cone => {
                 let k_n = fs.specular_bounds.len();
