@@ -256,8 +256,31 @@ fn hydrogen_lines_through_the_prism_land_on_the_wall_at_the_analytic_deviations(
             "{l} nm lands at {mean}, analytic {want} (spectrum width {width})"
         );
     }
-    // Red is deviated least: on the wall it lies toward the undeviated side.
+    // Red is deviated least: the undeviated beam's line meets the wall on red's side.
+    let undeviated = {
+        let t = ((c.0 - o.0) * wn.0 + (c.1 - o.1) * wn.1) / (d.0 * wn.0 + d.1 * wn.1);
+        (o.0 + t * d.0 - c.0) * u.0 + (o.1 + t * d.1 - c.1) * u.1
+    };
+    assert!((at(656.3) - undeviated).abs() < (at(486.1) - undeviated).abs());
     assert!((at(656.3) - at(486.1)).abs() > 0.2 * width);
+}
+
+#[test]
+fn a_white_beam_through_the_prism_paints_a_continuous_spectrum() {
+    let (map, o, d, c, wn, u) =
+        prism_wall_with("D65", "shape: Rect(width: 0.1, height: 0.001)", 4000);
+    let at = |l: f64| landing(o, d, sf11(l), c, wn, u);
+    let (a, b) = (at(420.0), at(700.0));
+    let hits = wall_hits(&map, c, u);
+    // 28 bins of 10 nm's width each between 420 and 700 nm: every one is lit.
+    let mut bins = [0.0f64; 28];
+    for h in &hits {
+        let f = (h.0 - a) / (b - a);
+        if (0.0..1.0).contains(&f) {
+            bins[(f * 28.0) as usize] += h.1;
+        }
+    }
+    assert!(bins.iter().all(|&w| w > 0.0), "{bins:?}");
 }
 
 #[test]
