@@ -370,6 +370,11 @@ fn caustic_settings_and_cones_are_checked_naming_the_field() {
             rect.to_string(),
             "tracer.caustics.radius",
         ),
+        (
+            "wavelengths: 400, caustics: Some(photons: 16777216, radius: 0.1, passes: 1)",
+            rect.to_string(),
+            "tracer.caustics.photons",
+        ),
         ("", format!("{rect}, cone_deg: 120"), "lights[0].cone_deg"),
         (
             "",

@@ -62,10 +62,13 @@ pub const MAX_ENVIRONMENT_WIDTH: usize = 16384;
 /// Height of an environment map, texels. At the largest size the map takes 1.5 GiB of
 /// texels and 0.5 GiB of sampling tables.
 pub const MAX_ENVIRONMENT_HEIGHT: usize = 8192;
-/// Photons emitted per caustic pass (a stored photon takes 32 bytes).
+/// Photons emitted per caustic pass.
 pub const MAX_PHOTONS: u32 = 1 << 24;
 /// Caustic photon passes.
 pub const MAX_PASSES: u32 = 256;
-/// Photons over all passes of a frame: every pass's map is kept until the camera pass, so
-/// this bounds the map at 2 GiB.
+/// Photons emitted over all passes of a frame.
 pub const MAX_PHOTONS_TOTAL: u64 = 1 << 26;
+/// Monochromatic photon paths a frame can store: photons × passes × (wavelengths + distinct
+/// lines), as each white photon may split into that many and each may land. Every pass's
+/// photons are kept until the camera pass, 40 bytes each, so this bounds the map at 5 GiB.
+pub const MAX_PHOTON_PATHS: u64 = 1 << 27;

@@ -497,6 +497,21 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
         spawn_animations(&mut world, e, &c, &field, &l.animation, spec.frames)?;
     }
 
+    if let Some(k) = &t.caustics {
+        // Each white photon may split into every stratum and line photon, and each of those
+        // may be stored: bound the photons a frame can store, not only those it emits.
+        let per = t.wavelengths as u64 + lines.len() as u64;
+        let paths = k.photons as u64 * k.passes as u64 * per.max(1);
+        if paths > MAX_PHOTON_PATHS {
+            return Err(c.err(
+                "tracer.caustics.photons",
+                format!(
+                    "{} photons × {} passes × {per} wavelengths and lines is {paths} photon paths, more than {MAX_PHOTON_PATHS} (each may be stored, 40 bytes)",
+                    k.photons, k.passes
+                ),
+            ));
+        }
+    }
     for (i, g) in spec.gems.iter().enumerate() {
         let field = format!("gems[{i}]");
         let mesh = match &g.shape {
