@@ -57,6 +57,10 @@ fn every_sequence_renders_a_small_frame() {
         let mut spec = parse(&text, "x").unwrap();
         spec.output.resolution = (24, 16);
         spec.tracer.spp = 1;
+        if let Some(c) = spec.tracer.caustics.as_mut() {
+            c.photons = c.photons.min(20_000);
+            c.passes = 1;
+        }
         // Relative mesh and design paths resolve against the sequence's folder.
         let mut s = gemfire::scene::resolve::resolve(spec, "x", f.parent().unwrap())
             .unwrap_or_else(|e| panic!("{e}"));
