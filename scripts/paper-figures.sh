@@ -9,8 +9,8 @@
 # Besides writing the numbers, it checks the directions of the paper's claims that hold
 # (fewer wavelengths band more in Uniform mode; Stratified mode bands less than Uniform at
 # the same N; a backlit quartz shows a red and a blue fringe of at least 5 pixels each, a
-# constant index none; the prism-wall lines land within 2 % of the spectrum's width of the
-# analytic positions) and exits 1 if one fails, so CI runs the quick mode as a test.
+# constant index none; the prism-wall's F and C lines land within 2 % of the spectrum's
+# width of Snell's law) and exits 1 if one fails, so CI runs the quick mode as a test.
 # GEMFIRE names the binary (default target/release/gemfire).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -100,20 +100,18 @@ f=$(render sequences/fig8-crystals.ron fig8 --resolution "$s8" --spp "$spp8")
 record fig8 coloured "$("$gemfire" measure coloured "$f")"
 "$gemfire" preview "$f" -o "$out/fig8.png" 2>/dev/null
 
-if [ -f sequences/prism-wall.ron ]; then
-    echo "Fig. 1(a): the prism's spectrum on a wall" >&2
-    # The white beam for the picture, and a two-line lamp (F 486.1 nm, C 656.3 nm) for the
-    # positions.
-    extra=()
-    [ $quick -eq 1 ] && extra=(--resolution 160x90 --spp 2)
-    f=$(render sequences/prism-wall.ron fig1a "${extra[@]}")
-    "$gemfire" preview "$f" -o "$out/fig1a.png" 2>/dev/null
-    sed 's/spectrum: D65/spectrum: Lines([(486.1, 1.0), (656.3, 1.0)])/' \
-        sequences/prism-wall.ron >"$tmp/fig1a-lines.ron"
-    f=$(render "$tmp/fig1a-lines.ron" fig1a-lines "${extra[@]}")
-    record fig1a peaks "$("$gemfire" measure peaks "$f" --count 2)"
-    record fig1a analytic "$("$gemfire" measure prism-wall sequences/prism-wall.ron "${extra[@]}" 2>/dev/null || echo null)"
-fi
+echo "Fig. 1(a): the prism's spectrum on a wall" >&2
+# The white beam for the picture, a two-line lamp (F 486.1 nm, C 656.3 nm) for a second,
+# and the lines' landing points on the wall against Snell's law.
+extra=()
+[ $quick -eq 1 ] && extra=(--resolution 160x90 --spp 2)
+f=$(render sequences/prism-wall.ron fig1a "${extra[@]}")
+"$gemfire" preview "$f" -o "$out/fig1a.png" 2>/dev/null
+sed 's/spectrum: D65/spectrum: Lines([(486.1, 1.0), (656.3, 1.0)])/' \
+    sequences/prism-wall.ron >"$tmp/fig1a-lines.ron"
+f=$(render "$tmp/fig1a-lines.ron" fig1a-lines "${extra[@]}")
+"$gemfire" preview "$f" -o "$out/fig1a-lines.png" 2>/dev/null
+record fig1a lines "$("$gemfire" measure prism-wall sequences/prism-wall.ron 2>/dev/null)"
 
 python3 - "$results" "$out/numbers.md" "$quick" <<'PY'
 import json, sys
@@ -166,15 +164,15 @@ out.append("| --- | --- | --- |")
 for o in val[("fig8", "coloured")]["objects"]:
     out.append(f"| {o['id']} | {o['lit']} | {o['coloured_share']:.3f} |")
 
-if ("fig1a", "peaks") in val:
-    out.append("\n## Fig. 1(a)\n")
-    p = val[("fig1a", "peaks")]["peaks"]
-    a = val.get(("fig1a", "analytic"))
-    out.append(f"Measured line positions (pixels): {', '.join(f'{x:.2f}' for x in p)}.")
-    if a:
-        out.append(f"Analytic: F {a['f_px']:.2f}, C {a['c_px']:.2f}; spectrum width {a['width_px']:.2f} px.")
-        err = max(abs(sorted(p)[0] - min(a['f_px'], a['c_px'])), abs(sorted(p)[-1] - max(a['f_px'], a['c_px'])))
-        check(err <= 0.02 * a["width_px"], f"F and C lines within 2 % of the spectrum's width (worst {err:.2f} px)")
+out.append("\n## Fig. 1(a)\n")
+pw = val[("fig1a", "lines")]
+out.append("| line | measured on the wall | analytic (Snell) | error / spectrum width |")
+out.append("| --- | --- | --- | --- |")
+for l in pw["lines"]:
+    out.append(f"| {l['nm']} nm | {l['measured']:.5f} | {l['analytic']:.5f} | {l['error_share_of_width']:.2e} |")
+out.append(f"\nSpectrum width (380–780 nm) on the wall: {pw['spectrum_width']:.4f} scene units.\n")
+check(all(l["error_share_of_width"] <= 0.02 for l in pw["lines"]), "F and C lines within 2 % of the spectrum's width of Snell's law")
+check(pw["lines"][1]["measured"] > pw["lines"][0]["measured"] if pw["lines"][1]["analytic"] > pw["lines"][0]["analytic"] else pw["lines"][1]["measured"] < pw["lines"][0]["measured"], "the lines in the analytic order (red deviated least)")
 
 open(sys.argv[2], "w").write("\n".join(out) + "\n")
 print("\n".join(out))

@@ -157,6 +157,12 @@ enum MeasureCmd {
         #[arg(long, default_value_t = 0.02)]
         min_luminance: f32,
     },
+    /// Fig. 1a: where the F and C lines of a prism-wall sequence land on its wall, against
+    /// Snell's law (scene units along the wall, and the spectrum's width).
+    PrismWall {
+        /// The prism-wall sequence.
+        sequence: PathBuf,
+    },
     /// Fig. 1a: positions (pixels) of the brightest columns, or rows with --rows.
     Peaks {
         /// The frame.
@@ -207,6 +213,20 @@ fn measure(cmd: MeasureCmd) -> ExitCode {
                     .map(|(id, lit, share)| serde_json::json!({"id": id, "lit": lit, "coloured_share": share}))
                     .collect();
                 serde_json::json!({ "objects": v })
+            }
+            MeasureCmd::PrismWall { sequence } => {
+                let spec = gemfire::scene::sequence::load(&sequence).map_err(|e| e.to_string())?;
+                let base = sequence.parent().map(Path::to_path_buf).unwrap_or_default();
+                let pw = m::prism_wall(&spec, &sequence.display().to_string(), &base)?;
+                let lines: Vec<serde_json::Value> = pw
+                    .lines
+                    .iter()
+                    .map(|(l, got, want)| {
+                        serde_json::json!({"nm": l, "measured": got, "analytic": want,
+                        "error_share_of_width": (got - want).abs() / pw.width})
+                    })
+                    .collect();
+                serde_json::json!({"lines": lines, "spectrum_width": pw.width})
             }
             MeasureCmd::Peaks { frame, count, rows } => {
                 serde_json::json!({ "peaks": m::peaks(&read(&frame)?, !rows, count) })

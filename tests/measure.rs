@@ -109,3 +109,23 @@ fn peaks_land_on_the_lines() {
         "{p:?}"
     );
 }
+
+#[test]
+fn the_prism_wall_lines_land_where_snells_law_puts_them() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sequences/prism-wall.ron");
+    let spec = gemfire::scene::sequence::load(&path).unwrap();
+    let pw = gemfire::output::measure::prism_wall(&spec, "prism-wall.ron", path.parent().unwrap())
+        .unwrap();
+    assert_eq!(pw.lines.len(), 2);
+    for (nm, got, want) in &pw.lines {
+        assert!(
+            (got - want).abs() <= 0.02 * pw.width,
+            "{nm} nm: {got} vs {want}"
+        );
+    }
+    // A scene that is not laid out as a prism wall is refused, not measured.
+    let other =
+        gemfire::scene::sequence::parse("(name: \"x\", camera: (position: (0.0, 0.0, 3.0)))", "x")
+            .unwrap();
+    assert!(gemfire::output::measure::prism_wall(&other, "x", path.parent().unwrap()).is_err());
+}

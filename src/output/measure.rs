@@ -276,3 +276,145 @@ pub fn peaks(f: &Film, columns: bool, count: usize) -> Vec<f64> {
     out.sort_by(f64::total_cmp);
     out
 }
+
+/// The F and C lines of a prism-wall scene on its wall, against Snell's law.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrismWall {
+    /// (wavelength nm, measured position along the wall, analytic position), both in scene
+    /// units along the wall's in-plane tangent from its centre.
+    pub lines: Vec<(f64, f64, f64)>,
+    /// Analytic width of the 380–780 nm spectrum on the wall.
+    pub width: f64,
+}
+
+type V2 = (f64, f64);
+
+/// The Fig. 1(a) measure on a prism-wall sequence (`sequences/prism-wall.ron` or one laid
+/// out the same way: a `Prism` at the origin as `gems[0]`, turned only about z, the wall a
+/// `Slab` as `gems[1]` turned only about z, a collimated beam as `lights[0]` aimed in the
+/// xy plane). The beam's spectrum is replaced by the hydrogen-like lines F 486.1 nm and
+/// C 656.3 nm; the photons that land on the wall give each line's power-weighted mean
+/// position along the wall, and Snell's law through the two faces at the material's index
+/// gives where it should be.
+pub fn prism_wall(
+    spec: &crate::scene::sequence::SequenceSpec,
+    file: &str,
+    base: &std::path::Path,
+) -> Result<PrismWall, String> {
+    use crate::scene::sequence::{SpectrumSpec, Strength};
+    use crate::shapes::Shape;
+    let mut spec = spec.clone();
+    let bad = |why: &str| format!("{file}: not a prism-wall scene: {why}");
+    let light = spec.lights.first_mut().ok_or_else(|| bad("no light"))?;
+    light.emission.spectrum = SpectrumSpec::Lines(vec![(486.1, 1.0), (656.3, 1.0)]);
+    light.emission.strength = Strength::Power(1.0);
+    let o = light.transform.translation;
+    let t = light.target.ok_or_else(|| bad("the beam has no target"))?;
+    let (Some(prism), Some(wall)) = (spec.gems.first(), spec.gems.get(1)) else {
+        return Err(bad("it needs the prism as gems[0] and the wall as gems[1]"));
+    };
+    let Shape::Prism {
+        apex_deg, height, ..
+    } = prism.shape
+    else {
+        return Err(bad("gems[0] is not a Prism"));
+    };
+    let Shape::Slab { height: slab_h, .. } = wall.shape else {
+        return Err(bad("gems[1] is not a Slab"));
+    };
+    let model = match &prism.material {
+        crate::scene::sequence::MaterialSpec::Dielectric { index, .. } => {
+            index.resolve().map_err(|e| e.to_string())?.1
+        }
+        _ => return Err(bad("the prism is not a dielectric")),
+    };
+    let pt = &prism.transform;
+    if pt.translation.length() > 0.0 || pt.rotation_deg.length() > 0.0 || pt.scale != 1.0 {
+        return Err(bad("the prism must stand at the origin, unturned"));
+    }
+    let phi = (wall.transform.rotation_deg.z as f64).to_radians();
+    let wn = (-phi.sin(), phi.cos());
+    let wc = (
+        wall.transform.translation.x as f64 + slab_h as f64 / 2.0 * wn.0,
+        wall.transform.translation.y as f64 + slab_h as f64 / 2.0 * wn.1,
+    );
+    let u = (phi.cos(), phi.sin());
+    let (o2, d2) = (
+        (o.x as f64, o.y as f64),
+        ((t.x - o.x) as f64, (t.y - o.y) as f64),
+    );
+    let len = d2.0.hypot(d2.1);
+    let d2 = (d2.0 / len, d2.1 / len);
+    let half = (apex_deg as f64 / 2.0).to_radians();
+    let apex = (0.0, height as f64 / 2.0);
+    let land = |n: f64| -> Option<f64> {
+        let left = (-half.cos(), half.sin());
+        let right = (half.cos(), half.sin());
+        let p1 = hit_plane(o2, d2, left, apex);
+        let dd1 = refract2(d2, left, 1.0 / n)?;
+        let p2 = hit_plane(p1, dd1, right, apex);
+        let dd2 = refract2(dd1, (-right.0, -right.1), n)?;
+        let p3 = hit_plane(p2, dd2, wn, wc);
+        Some((p3.0 - wc.0) * u.0 + (p3.1 - wc.1) * u.1)
+    };
+    let at = |l: f64| land(model.n(l)).ok_or_else(|| format!("{l} nm is totally reflected"));
+    let width = (at(380.0)? - at(780.0)?).abs();
+    // The photon map of frame 0.
+    let text = crate::scene::sequence::to_ron(&spec);
+    let spec = crate::scene::sequence::parse(&text, file).map_err(|e| e.to_string())?;
+    let mut scene = crate::scene::resolve::resolve(spec, file, base).map_err(|e| e.to_string())?;
+    crate::scene::animation::run_systems(&mut scene.world, 0.0);
+    let fs = crate::trace::frame_scene::extract(&scene.world, &scene.background, 1.0);
+    let c = scene
+        .spec
+        .tracer
+        .caustics
+        .ok_or_else(|| bad("caustics are off"))?;
+    let (map, _) = crate::trace::caustics::build(
+        &fs,
+        &scene.spec.tracer,
+        &c,
+        &crate::trace::tracer::NEVER,
+        &|_, _| {},
+    )
+    .ok_or("the photon pass was cut short")?;
+    let hits: Vec<(f64, f64)> = map
+        .photons()
+        .iter()
+        .map(|p| {
+            (
+                (p.p.x as f64 - wc.0) * u.0 + (p.p.y as f64 - wc.1) * u.1,
+                p.xyz.y as f64,
+            )
+        })
+        .collect();
+    let mut lines = Vec::new();
+    for l in [486.1, 656.3] {
+        let want = at(l)?;
+        let (s, w) = hits
+            .iter()
+            .filter(|h| (h.0 - want).abs() < 0.1 * width)
+            .fold((0.0, 0.0), |(s, w), h| (s + h.0 * h.1, w + h.1));
+        if w <= 0.0 {
+            return Err(format!("no light landed near the {l} nm line"));
+        }
+        lines.push((l, s / w, want));
+    }
+    Ok(PrismWall { lines, width })
+}
+
+/// Refraction of `d` at a surface whose normal `n` faces it, relative index `eta`; `None`
+/// on total internal reflection.
+fn refract2(d: V2, n: V2, eta: f64) -> Option<V2> {
+    let c = -(d.0 * n.0 + d.1 * n.1);
+    let k = 1.0 - eta * eta * (1.0 - c * c);
+    (k >= 0.0).then(|| {
+        let a = eta * c - k.sqrt();
+        (eta * d.0 + a * n.0, eta * d.1 + a * n.1)
+    })
+}
+
+fn hit_plane(o: V2, d: V2, n: V2, p: V2) -> V2 {
+    let t = ((p.0 - o.0) * n.0 + (p.1 - o.1) * n.1) / (d.0 * n.0 + d.1 * n.1);
+    (o.0 + t * d.0, o.1 + t * d.1)
+}
