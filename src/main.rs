@@ -14,7 +14,7 @@ use clap::{Parser, Subcommand};
 use gemfire::frames::{frame_range, parse_frame_list, parse_shard, shard};
 use gemfire::output::materials::{materials_table, Format};
 use gemfire::output::{report, stats};
-use gemfire::render::{run, RunOptions};
+use gemfire::render::{render_one, run, Hooks, RunOptions};
 use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{
     self, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE,
@@ -96,6 +96,9 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Render frames in memory with and without dispersion (interleaved, no files written)
+    /// and print the time, the rays and the overhead ratio of splitting per frame.
+    Profile(Box<RenderArgs>),
     /// Print every material preset with n at the Fraunhofer lines, V_D and DISP.
     Materials {
         /// Output format.
@@ -159,6 +162,10 @@ struct RenderArgs {
     /// Map out-of-gamut (negative) linear sRGB pixels into gamut, keeping luminance.
     #[arg(long)]
     clamp_gamut: bool,
+    /// Render every dispersive material with its constant index n_D (no splitting): the
+    /// baseline to compare against. Sets `tracer.dispersion: false`.
+    #[arg(long)]
+    no_dispersion: bool,
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -226,12 +233,8 @@ fn stop_flag() -> Arc<AtomicUsize> {
     stop
 }
 
-fn render(args: RenderArgs) -> ExitCode {
-    let stop = stop_flag();
-    let (mut spec, file, base) = match load(args.sequence.as_deref()) {
-        Ok(v) => v,
-        Err(e) => return fail(2, e),
-    };
+/// Applies the command-line overrides of `args` to a sequence.
+fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
     if let Some(v) = args.spp {
         spec.tracer.spp = v;
     }
@@ -250,6 +253,18 @@ fn render(args: RenderArgs) -> ExitCode {
     if args.clamp_gamut {
         spec.output.clamp_gamut = true;
     }
+    if args.no_dispersion {
+        spec.tracer.dispersion = false;
+    }
+}
+
+fn render(args: RenderArgs) -> ExitCode {
+    let stop = stop_flag();
+    let (mut spec, file, base) = match load(args.sequence.as_deref()) {
+        Ok(v) => v,
+        Err(e) => return fail(2, e),
+    };
+    apply_overrides(&mut spec, &args);
     // The whole sequence (after the overrides) is checked before the frame selection, so
     // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
@@ -280,6 +295,55 @@ fn render(args: RenderArgs) -> ExitCode {
     }
 }
 
+/// `gemfire profile`: each selected frame rendered in memory with dispersion, then with the
+/// constant index, one after the other, so machine noise hits both alike.
+fn profile(args: RenderArgs) -> ExitCode {
+    let stop = stop_flag();
+    let (mut spec, file, base) = match load(args.sequence.as_deref()) {
+        Ok(v) => v,
+        Err(e) => return fail(2, e),
+    };
+    apply_overrides(&mut spec, &args);
+    let mut constant = spec.clone();
+    spec.tracer.dispersion = true;
+    constant.tracer.dispersion = false;
+    let mut dispersive = match resolve(spec, &file, &base) {
+        Ok(s) => s,
+        Err(e) => return fail(2, e),
+    };
+    let mut baseline = match resolve(constant, &file, &base) {
+        Ok(s) => s,
+        Err(e) => return fail(2, e),
+    };
+    let frames = match select(&args, dispersive.spec.frames) {
+        Ok(f) => f,
+        Err(e) => return fail(2, e),
+    };
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = args.threads {
+        builder = builder.num_threads(t.into());
+    }
+    let Ok(pool) = builder.build() else {
+        return fail(1, "cannot start the render threads");
+    };
+    let hooks = Hooks {
+        on_tile: &|_| {},
+        stop: &stop,
+    };
+    let mut rows = Vec::new();
+    for &f in &frames {
+        let Some((_, d)) = pool.install(|| render_one(&mut dispersive, f, hooks)) else {
+            return fail(130, "interrupted");
+        };
+        let Some((_, c)) = pool.install(|| render_one(&mut baseline, f, hooks)) else {
+            return fail(130, "interrupted");
+        };
+        rows.push((f, d, c));
+    }
+    print!("{}", stats::profile_table(&rows));
+    ExitCode::SUCCESS
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -294,6 +358,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Render(args) => render(*args),
+        Command::Profile(args) => profile(*args),
         Command::Materials { format } => {
             print!("{}", materials_table(format));
             ExitCode::SUCCESS

@@ -39,6 +39,15 @@ pub struct Counters {
     /// Of those, nanoseconds spent on the monochromatic rays that splits created: the
     /// time attributable to splitting.
     pub split_ns: u64,
+    /// Wavelength bundles created: the monochromatic rays of one split entering a convex
+    /// stone, traced together (and the sub-bundles made where their lanes diverge). Zero
+    /// in statistics written before bundles existed.
+    #[serde(default)]
+    pub bundles: u64,
+    /// Lane-steps traced in bundles: each is one cast of a monochromatic ray, also counted
+    /// in `rays` and `mono_casts`.
+    #[serde(default)]
+    pub bundle_lanes: u64,
 }
 
 impl AddAssign for Counters {
@@ -56,6 +65,8 @@ impl AddAssign for Counters {
         self.nan_samples += o.nan_samples;
         self.trace_ns += o.trace_ns;
         self.split_ns += o.split_ns;
+        self.bundles += o.bundles;
+        self.bundle_lanes += o.bundle_lanes;
     }
 }
 
@@ -350,12 +361,12 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
             out.push('\n');
         }
         Format::Csv => {
-            out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share\n");
+            out.push_str("frame,seconds,mrays_per_s,camera_rays,rays,splits,mono_rays,line_rays,splits_per_camera_ray,split_time_share,split_ray_share,bundles,bundle_lanes\n");
             let mut row = |name: &str, s: f64, c: &Counters| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
-                    "{name},{s:.4},{:.3},{},{},{},{},{},{:.5},{:.4},{:.4}",
+                    "{name},{s:.4},{:.3},{},{},{},{},{},{:.5},{:.4},{:.4},{},{}",
                     mrays(c.rays, s),
                     c.camera_rays,
                     c.rays,
@@ -364,7 +375,9 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     c.line_rays,
                     d.splits_per_camera_ray,
                     d.split_time_share,
-                    d.split_ray_share
+                    d.split_ray_share,
+                    c.bundles,
+                    c.bundle_lanes
                 );
             };
             for (name, s, c) in &rows {
@@ -374,7 +387,7 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
         Format::Table => {
             let _ = writeln!(
                 out,
-                "{:>6} {:>9} {:>8} {:>13} {:>11} {:>12} {:>11} {:>10} {:>10} {:>10}",
+                "{:>6} {:>9} {:>8} {:>13} {:>11} {:>12} {:>11} {:>10} {:>10} {:>10} {:>11} {:>13}",
                 "frame",
                 "seconds",
                 "Mrays/s",
@@ -384,13 +397,15 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                 "line rays",
                 "splits/cam",
                 "split time",
-                "split rays"
+                "split rays",
+                "bundles",
+                "bundle lanes"
             );
             let mut row = |name: &str, s: f64, c: &Counters| {
                 let d = Derived::of(c);
                 let _ = writeln!(
                     out,
-                    "{name:>6} {s:>9.2} {:>8.2} {:>13} {:>11} {:>12} {:>11} {:>10.3} {:>9.1}% {:>9.1}%",
+                    "{name:>6} {s:>9.2} {:>8.2} {:>13} {:>11} {:>12} {:>11} {:>10.3} {:>9.1}% {:>9.1}% {:>11} {:>13}",
                     mrays(c.rays, s),
                     c.rays,
                     c.splits,
@@ -398,7 +413,9 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
                     c.line_rays,
                     d.splits_per_camera_ray,
                     100.0 * d.split_time_share,
-                    100.0 * d.split_ray_share
+                    100.0 * d.split_ray_share,
+                    c.bundles,
+                    c.bundle_lanes
                 );
             };
             for (name, s, c) in &rows {
@@ -406,5 +423,44 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
             }
         }
     }
+    out
+}
+
+/// The table of `gemfire profile`: per frame (number, dispersive record, constant-index
+/// record) the tracing seconds and rays of both renders and the overhead ratio
+/// time(dispersive) / time(constant), then the totals.
+pub fn profile_table(rows: &[(u32, FrameRecord, FrameRecord)]) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:>6} {:>12} {:>13} {:>12} {:>13} {:>9} {:>9}",
+        "frame", "dispersive s", "rays", "constant s", "rays", "splits", "overhead"
+    );
+    let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+    let (mut ds, mut cs, mut dr, mut cr, mut sp) = (0.0, 0.0, 0u64, 0u64, 0u64);
+    for (f, d, c) in rows {
+        let _ = writeln!(
+            out,
+            "{f:>6} {:>12.3} {:>13} {:>12.3} {:>13} {:>9} {:>8.2}x",
+            d.seconds,
+            d.counters.rays,
+            c.seconds,
+            c.counters.rays,
+            d.counters.splits,
+            ratio(d.seconds, c.seconds)
+        );
+        ds += d.seconds;
+        cs += c.seconds;
+        dr += d.counters.rays;
+        cr += c.counters.rays;
+        sp += d.counters.splits;
+    }
+    let _ = writeln!(
+        out,
+        "{:>6} {ds:>12.3} {dr:>13} {cs:>12.3} {cr:>13} {sp:>9} {:>8.2}x",
+        "total",
+        ratio(ds, cs)
+    );
     out
 }

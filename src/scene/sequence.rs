@@ -145,6 +145,16 @@ pub struct TracerSettings {
     pub background: Option<EmissionSpec>,
     /// Added to every random-number key, for independent renders of the same frame.
     pub seed: u64,
+    /// Whether dispersive materials split white rays. `false` renders every dispersive
+    /// material with its constant index n_D (587.6 nm): the baseline splitting is compared
+    /// against (`gemfire render --no-dispersion`, `gemfire profile`).
+    pub dispersion: bool,
+    /// Trace the monochromatic rays of a split one at a time instead of as wavelength
+    /// bundles. Not part of the file format (skipped when false, so it never reaches the
+    /// settings hash): the reference the bundle tests compare against.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[doc(hidden)]
+    pub per_ray: bool,
 }
 
 impl Default for TracerSettings {
@@ -158,6 +168,8 @@ impl Default for TracerSettings {
             shadow_samples: 4,
             background: None,
             seed: 0,
+            dispersion: true,
+            per_ray: false,
         }
     }
 }

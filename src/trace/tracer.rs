@@ -344,7 +344,9 @@ impl<'a> Tracer<'a> {
                     d: reflect(r.d, ns),
                     depth: r.depth,
                 };
-                if *disperses {
+                // Without dispersion (`tracer.dispersion: false`) the material keeps its
+                // constant index n_D and a white ray goes through it like glass.
+                if *disperses && self.settings.dispersion {
                     let hit = SplitAt {
                         media,
                         p,
