@@ -4,6 +4,7 @@ mod util;
 
 mod animation;
 mod asc;
+mod bundles;
 mod colour;
 mod compositing;
 mod dispersion;

@@ -189,6 +189,29 @@ pub struct Hull {
     ny: Vec<Vec4>,
     nz: Vec<Vec4>,
     d: Vec<Vec4>,
+    /// The same planes one by one (no padding), for [`Hull::exit_lanes`], which puts
+    /// rays rather than planes across the SIMD lanes.
+    planes: Vec<(Vec3, f32)>,
+}
+
+/// The rays of a wavelength bundle as [`Hull::exit_lanes`] reads them: structure of
+/// arrays, one entry per lane.
+pub struct LaneRays<'a> {
+    /// The origin every lane shares, if they share one (right after a split): then the
+    /// plane offset `d_i − n_i·o` is computed once per plane instead of once per lane.
+    pub shared: Option<Vec3>,
+    /// Per-lane origins (read when `shared` is `None`).
+    pub ox: &'a [f32],
+    /// Per-lane origins, y.
+    pub oy: &'a [f32],
+    /// Per-lane origins, z.
+    pub oz: &'a [f32],
+    /// Per-lane directions, x.
+    pub dx: &'a [f32],
+    /// Per-lane directions, y.
+    pub dy: &'a [f32],
+    /// Per-lane directions, z.
+    pub dz: &'a [f32],
 }
 
 impl Hull {
@@ -205,7 +228,19 @@ impl Hull {
         while !world.len().is_multiple_of(4) {
             world.push((Vec3::ZERO, 1.0));
         }
-        let mut h = Hull::default();
+        // `exit` breaks an exact tie (a ray through an edge) by SIMD lane, then even chunk
+        // before odd, then chunk: `exit_lanes` visits the planes in that order and keeps the
+        // first minimum, so both choose the same facet.
+        let mut order: Vec<usize> = (0..world.len()).collect();
+        order.sort_by_key(|&j| (j % 4, (j / 4) % 2, j / 4));
+        let mut h = Hull {
+            planes: order
+                .into_iter()
+                .map(|j| world[j])
+                .filter(|p| p.0 != Vec3::ZERO)
+                .collect(),
+            ..Hull::default()
+        };
         for q in world.chunks_exact(4) {
             h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
             h.ny.push(Vec4::new(q[0].0.y, q[1].0.y, q[2].0.y, q[3].0.y));
@@ -257,6 +292,73 @@ impl Hull {
         let i = a[lane] as usize;
         let n = Vec3::new(self.nx[i][lane], self.ny[i][lane], self.nz[i][lane]);
         Some((b[lane].max(0.0), n))
+    }
+}
+
+impl Hull {
+    /// [`Hull::exit`] for many rays at once, four rays to a SIMD vector and one pass over
+    /// the planes per four rays: `t[k]` is lane k's exit distance (infinite if it finds
+    /// none) and `facet[k]` the index of its plane (see [`Hull::normal`]). Each `t` is
+    /// computed with exactly the operations of [`Hull::exit`] in the same order, so it is
+    /// bit-identical to what the per-ray exit gives for the same ray; only an exact tie
+    /// between two planes may be broken differently.
+    pub fn exit_lanes(&self, r: &LaneRays, t: &mut [f32], facet: &mut [u32]) {
+        let n = r.dx.len();
+        let inf = Vec4::splat(f32::INFINITY);
+        let lane4 = |v: &[f32], i: usize, pad: f32| {
+            let mut a = [pad; 4];
+            let m = (n - i).min(4);
+            a[..m].copy_from_slice(&v[i..i + m]);
+            Vec4::from_array(a)
+        };
+        for i in (0..n).step_by(4) {
+            // Padding lanes have a zero direction: n·d = 0, never a hit.
+            let (dx, dy, dz) = (
+                lane4(r.dx, i, 0.0),
+                lane4(r.dy, i, 0.0),
+                lane4(r.dz, i, 0.0),
+            );
+            let origins = match r.shared {
+                Some(_) => None,
+                None => Some((
+                    lane4(r.ox, i, 0.0),
+                    lane4(r.oy, i, 0.0),
+                    lane4(r.oz, i, 0.0),
+                )),
+            };
+            let mut best = inf;
+            let mut at = Vec4::ZERO;
+            for (j, &(pn, pd)) in self.planes.iter().enumerate() {
+                let (nx, ny, nz) = (Vec4::splat(pn.x), Vec4::splat(pn.y), Vec4::splat(pn.z));
+                let den = nx * dx + ny * dy + nz * dz;
+                let num = match (r.shared, origins) {
+                    // Scalar f32 arithmetic rounds exactly as each SIMD lane does.
+                    (Some(o), _) => Vec4::splat(pd - (pn.x * o.x + pn.y * o.y + pn.z * o.z)),
+                    (None, Some((ox, oy, oz))) => Vec4::splat(pd) - (nx * ox + ny * oy + nz * oz),
+                    (None, None) => unreachable!("per-lane origins are loaded when not shared"),
+                };
+                let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                let closer = tj.cmplt(best);
+                best = Vec4::select(closer, tj, best);
+                at = Vec4::select(closer, Vec4::splat(j as f32), at);
+            }
+            let m = (n - i).min(4);
+            let (b, a) = (best.to_array(), at.to_array());
+            for k in 0..m {
+                t[i + k] = if b[k].is_finite() {
+                    b[k].max(0.0)
+                } else {
+                    f32::INFINITY
+                };
+                facet[i + k] = a[k] as u32;
+            }
+        }
+    }
+
+    /// The outward normal of plane `facet` of [`Hull::exit_lanes`].
+    #[inline]
+    pub fn normal(&self, facet: u32) -> Vec3 {
+        self.planes[facet as usize].0
     }
 }
 

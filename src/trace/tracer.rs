@@ -45,7 +45,7 @@ use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
 use crate::spectral::spectrum::Smooth;
 use crate::trace::environment::{basis, Environment};
-use crate::trace::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
+use crate::trace::frame_scene::{Emission, FrameScene, LaneRays, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its spectral throughput.
@@ -110,6 +110,111 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
 pub struct Scratch {
     white: Vec<WhiteRay>,
     mono: Vec<MonoRay>,
+    /// Wavelength bundles waiting to be traced, in creation order.
+    bundles: Vec<Bundle>,
+    /// The lanes of every waiting bundle, bundle after bundle.
+    lanes: Lanes,
+    /// The refracted rays that left the stone while a bundle was traced, with their lane
+    /// and depth (to queue them in the per-ray order).
+    escaped: Vec<(u32, u32, MonoRay)>,
+    /// Exit distances and facets of one bundle step.
+    exit_t: Vec<f32>,
+    exit_facet: Vec<u32>,
+}
+
+/// The monochromatic rays of one split that entered a convex stone, traced together.
+///
+/// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
+/// two branches the reflection stays inside and the refraction leaves. So each lane's tree
+/// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
+/// and a step is: the exit of every lane from the hull planes in one SIMD pass
+/// ([`Hull::exit_lanes`]), then Fresnel and Snell per lane. Lanes that refract out leave
+/// the bundle for the per-ray path (they may meet anything); lanes that die (depth,
+/// weight) are dropped. Lanes hitting different facets need no splitting: the exit pass
+/// is per lane anyway.
+///
+/// [`Hull::exit_lanes`]: crate::trace::frame_scene::Hull::exit_lanes
+#[derive(Clone, Copy)]
+struct Bundle {
+    /// The stone (a convex dielectric's surface id).
+    inside: u32,
+    /// The origin all lanes share (the split point pushed inside).
+    origin: Vec3,
+    /// Depth of every lane.
+    depth: u32,
+    /// First lane in `Scratch::lanes`.
+    start: usize,
+    /// The mono stack's length when the bundle was made: it is traced when the stack is
+    /// back to this length, which is when the per-ray path would have reached its rays.
+    mono_len: usize,
+}
+
+/// Lanes in structure-of-arrays form.
+#[derive(Default)]
+struct Lanes {
+    ox: Vec<f32>,
+    oy: Vec<f32>,
+    oz: Vec<f32>,
+    dx: Vec<f32>,
+    dy: Vec<f32>,
+    dz: Vec<f32>,
+    lambda: Vec<f32>,
+    kind: Vec<Mono>,
+    weight: Vec<f32>,
+    /// n(λ) of the stone, computed once at the split.
+    ior: Vec<f32>,
+    /// The lane's position in its split (the order the per-ray path pushed them).
+    id: Vec<u32>,
+}
+
+impl Lanes {
+    fn len(&self) -> usize {
+        self.dx.len()
+    }
+
+    fn truncate(&mut self, n: usize) {
+        self.ox.truncate(n);
+        self.oy.truncate(n);
+        self.oz.truncate(n);
+        self.dx.truncate(n);
+        self.dy.truncate(n);
+        self.dz.truncate(n);
+        self.lambda.truncate(n);
+        self.kind.truncate(n);
+        self.weight.truncate(n);
+        self.ior.truncate(n);
+        self.id.truncate(n);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(&mut self, o: Vec3, d: Vec3, lambda: f32, kind: Mono, weight: f32, ior: f32, id: u32) {
+        self.ox.push(o.x);
+        self.oy.push(o.y);
+        self.oz.push(o.z);
+        self.dx.push(d.x);
+        self.dy.push(d.y);
+        self.dz.push(d.z);
+        self.lambda.push(lambda);
+        self.kind.push(kind);
+        self.weight.push(weight);
+        self.ior.push(ior);
+        self.id.push(id);
+    }
+
+    /// Moves lane `from` to `to` (`to ≤ from`): compaction in place, order kept.
+    fn keep(&mut self, from: usize, to: usize, o: Vec3, d: Vec3, weight: f32) {
+        self.ox[to] = o.x;
+        self.oy[to] = o.y;
+        self.oz[to] = o.z;
+        self.dx[to] = d.x;
+        self.dy[to] = d.y;
+        self.dz[to] = d.z;
+        self.lambda[to] = self.lambda[from];
+        self.kind[to] = self.kind[from];
+        self.weight[to] = weight;
+        self.ior[to] = self.ior[from];
+        self.id[to] = self.id[from];
+    }
 }
 
 /// The result of one camera sample.
@@ -213,6 +318,8 @@ impl<'a> Tracer<'a> {
         n.camera_rays += 1;
         scratch.white.clear();
         scratch.mono.clear();
+        scratch.bundles.clear();
+        scratch.lanes.truncate(0);
         let jitter = match self.settings.wavelength_mode {
             WavelengthMode::Uniform => 0.5,
             WavelengthMode::Stratified => sampler.get(Purpose::Wavelength, 0),
@@ -242,12 +349,24 @@ impl<'a> Tracer<'a> {
             }
             self.white_ray(r, &mut w, false);
         }
-        if !w.scratch.mono.is_empty() {
+        if !w.scratch.mono.is_empty() || !w.scratch.bundles.is_empty() {
             let mono_start = Instant::now();
-            while let Some(r) = w.scratch.mono.pop() {
+            loop {
                 if self.cancelled() {
                     break;
                 }
+                // A bundle is traced when the per-ray path would have reached its rays: once
+                // every ray queued after it is done.
+                if let Some(b) = w.scratch.bundles.last().copied() {
+                    if b.mono_len == w.scratch.mono.len() {
+                        w.scratch.bundles.pop();
+                        self.trace_bundle(b, &mut w);
+                        continue;
+                    }
+                }
+                let Some(r) = w.scratch.mono.pop() else {
+                    break;
+                };
                 self.mono_ray(r, &mut w);
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
@@ -406,7 +525,24 @@ impl<'a> Tracer<'a> {
             w.n.cut_depth += 1;
             return;
         }
-        let spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
+        // The strata entering a convex stone go into one bundle (unless the per-ray path
+        // is asked for); any other refraction queues them one by one.
+        let bundled = !self.settings.per_ray
+            && h.media.refracted != OUTSIDE
+            && s.hull(h.media.refracted).is_some();
+        let origin = h.p - h.ns * offset(h.p);
+        if bundled {
+            let b = Bundle {
+                inside: h.media.refracted,
+                origin,
+                depth: h.depth + 1,
+                start: w.scratch.lanes.len(),
+                mono_len: w.scratch.mono.len(),
+            };
+            w.scratch.bundles.push(b);
+        }
+        let mut lane_id = 0u32;
+        let mut spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
             let ior = model.n(lambda as f64) as f32;
             let eta = if h.entering { 1.0 / ior } else { ior };
             let Some((dt, _)) = refract(h.d, h.ns, eta) else {
@@ -422,8 +558,15 @@ impl<'a> Tracer<'a> {
                 w.n.cut_weight += 1;
                 return;
             }
+            if bundled {
+                w.scratch
+                    .lanes
+                    .push(origin, dt, lambda, kind, weight, ior, lane_id);
+                lane_id += 1;
+                return;
+            }
             w.scratch.mono.push(MonoRay {
-                o: h.p - h.ns * offset(h.p),
+                o: origin,
                 d: dt,
                 depth: h.depth + 1,
                 inside: h.media.refracted,
@@ -447,6 +590,168 @@ impl<'a> Tracer<'a> {
             }
             spawn(l, Mono::Line(i as u32), w);
         }
+        if bundled {
+            if lane_id == 0 {
+                w.scratch.bundles.pop();
+            } else {
+                w.n.bundles += 1;
+            }
+        }
+    }
+
+    /// Traces a wavelength bundle until every lane has left the stone or died: the rays
+    /// that refract out are queued on the mono stack in the order the per-ray path would
+    /// have traced them (lane by lane, last lane first, each lane's escapes in bounce
+    /// order), so diffuse hits beyond draw the same light samples. Every lane-step does what
+    /// [`Tracer::mono_ray`] does for a ray inside a convex stone, with the same arithmetic.
+    fn trace_bundle(&self, b: Bundle, w: &mut Walk) {
+        let s = self.scene;
+        let Surface::Dielectric {
+            absorption,
+            hull: Some(hull),
+            ..
+        } = &s.surfaces[b.inside as usize]
+        else {
+            unreachable!("bundles are made only inside convex dielectrics");
+        };
+        let start = b.start;
+        let mut shared = Some(b.origin);
+        let mut depth = b.depth;
+        w.scratch.escaped.clear();
+        loop {
+            let n = w.scratch.lanes.len() - start;
+            if n == 0 || self.cancelled() {
+                break;
+            }
+            w.n.rays += n as u64;
+            w.n.mono_casts += n as u64;
+            w.n.bundle_lanes += n as u64;
+            let sc = &mut *w.scratch;
+            sc.exit_t.resize(n, 0.0);
+            sc.exit_facet.resize(n, 0);
+            let l = &sc.lanes;
+            hull.exit_lanes(
+                &LaneRays {
+                    shared,
+                    ox: &l.ox[start..],
+                    oy: &l.oy[start..],
+                    oz: &l.oz[start..],
+                    dx: &l.dx[start..],
+                    dy: &l.dy[start..],
+                    dz: &l.dz[start..],
+                },
+                &mut sc.exit_t,
+                &mut sc.exit_facet,
+            );
+            let mut kept = start;
+            for i in 0..n {
+                let k = start + i;
+                let l = &w.scratch.lanes;
+                let r = MonoRay {
+                    o: shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k])),
+                    d: Vec3::new(l.dx[k], l.dy[k], l.dz[k]),
+                    depth,
+                    inside: b.inside,
+                    lambda: l.lambda[k],
+                    kind: l.kind[k],
+                    throughput: l.weight[k],
+                };
+                let (ior, id) = (l.ior[k], l.id[k]);
+                let t = w.scratch.exit_t[i];
+                if !t.is_finite() {
+                    self.mono_escape(&r, w);
+                    continue;
+                }
+                let normal = hull.normal(w.scratch.exit_facet[i]);
+                let p = r.o + t * r.d;
+                let entering = r.d.dot(normal) < 0.0;
+                let ns = if entering { normal } else { -normal };
+                let media = Media::at(b.inside, true, entering);
+                let refl = Bounce {
+                    inside: media.reflected,
+                    p,
+                    ns,
+                    d: reflect(r.d, ns),
+                    depth: r.depth,
+                };
+                let mut weight = r.throughput;
+                if !entering {
+                    if let Some(a) = absorption {
+                        weight *= (-a.eval(r.lambda) * t).exp();
+                    }
+                }
+                let eta = if entering { 1.0 / ior } else { ior };
+                // The children, reflection first as `mono_ray` queues them.
+                let mut children = [(refl, weight), (refl, 0.0)];
+                let count = match refract(r.d, ns, eta) {
+                    None => {
+                        w.n.tir += 1;
+                        1
+                    }
+                    Some((dt, _)) => {
+                        let f = fresnel_dielectric(-r.d.dot(ns), eta);
+                        children[0].1 = weight * f;
+                        children[1] = (
+                            Bounce {
+                                d: dt,
+                                inside: media.refracted,
+                                ..refl
+                            },
+                            weight * (1.0 - f),
+                        );
+                        2
+                    }
+                };
+                for &(c, cw) in &children[..count] {
+                    if !self.admit(w, c.depth, cw) {
+                        continue;
+                    }
+                    if c.inside == b.inside {
+                        // Stays in the stone: at most one child per lane, so `kept ≤ k`.
+                        w.scratch.lanes.keep(k, kept, c.origin(), c.d, cw);
+                        kept += 1;
+                    } else {
+                        w.scratch.escaped.push((
+                            id,
+                            depth,
+                            MonoRay {
+                                o: c.origin(),
+                                d: c.d,
+                                inside: c.inside,
+                                depth: depth + 1,
+                                throughput: cw,
+                                ..r
+                            },
+                        ));
+                    }
+                }
+            }
+            w.scratch.lanes.truncate(kept);
+            shared = None;
+            depth += 1;
+        }
+        w.scratch.lanes.truncate(start);
+        // Popped last-pushed first: so pushed by lane, and within a lane deepest first.
+        w.scratch
+            .escaped
+            .sort_unstable_by_key(|e| (e.0, std::cmp::Reverse(e.1)));
+        let sc = &mut *w.scratch;
+        sc.mono.extend(sc.escaped.drain(..).map(|e| e.2));
+    }
+
+    /// Whether a ray of a hit at `depth` with `weight` is traced: the cut-offs of
+    /// [`Tracer::push_mono`], counted the same way.
+    #[inline]
+    fn admit(&self, w: &mut Walk, depth: u32, weight: f32) -> bool {
+        if depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += 1;
+            return false;
+        }
+        if weight < self.settings.min_throughput {
+            w.n.cut_weight += 1;
+            return false;
+        }
+        true
     }
 
     /// Queues a white ray leaving `b.p` along `b.d`, unless the depth limit or the
@@ -499,18 +804,25 @@ impl<'a> Tracer<'a> {
         }
     }
 
+    /// A monochromatic ray that leaves the scene: what it sees of the environment or the
+    /// background.
+    fn mono_escape(&self, r: &MonoRay, w: &mut Walk) {
+        let s = self.scene;
+        let seen = match (&s.environment, r.kind) {
+            (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
+            // A smooth map has no lines.
+            (Some(_), Mono::Line(_)) => 0.0,
+            (None, _) => self.mono_emission(&s.background, r),
+        };
+        w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
+    }
+
     fn mono_ray(&self, r: MonoRay, w: &mut Walk) {
         let s = self.scene;
         w.n.rays += 1;
         w.n.mono_casts += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            let seen = match (&s.environment, r.kind) {
-                (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
-                // A smooth map has no lines.
-                (Some(_), Mono::Line(_)) => 0.0,
-                (None, _) => self.mono_emission(&s.background, &r),
-            };
-            w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
+            self.mono_escape(&r, w);
             return;
         };
         let p = r.o + t * r.d;

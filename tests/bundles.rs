@@ -1,0 +1,204 @@
+//! Wavelength bundles and the no-dispersion baseline: bundles give the per-ray path's
+//! frame within float rounding, on scenes that stress different parts (a brilliant under
+//! lights, a prism under a line lamp, an oval over a diffuse floor lit through the stone,
+//! an Asc-like cut with absorption); renders do not depend on the thread count; the
+//! baseline never splits; the new counters reach the statistics.
+
+use crate::util;
+
+use gemfire::render::{render_one, Hooks};
+
+/// The tolerance of bundles against the per-ray path, per pixel and channel: 1e-5
+/// relative, or 1e-6 absolute for dark pixels. Bundles compute every ray with the same
+/// arithmetic as the per-ray path; only the order in which a sample's contributions are
+/// summed differs (and an exact tie between two facets could be broken differently).
+fn assert_close(a: &gemfire::output::film::Film, b: &gemfire::output::film::Film, what: &str) {
+    let mut worst = 0.0f32;
+    for (i, (p, q)) in a.rgba.iter().zip(&b.rgba).enumerate() {
+        for c in 0..4 {
+            let d = (p[c] - q[c]).abs();
+            let tol = (1e-5 * p[c].abs().max(q[c].abs())).max(1e-6);
+            assert!(
+                d <= tol,
+                "{what}: pixel {i} channel {c}: {} vs {}",
+                p[c],
+                q[c]
+            );
+            worst = worst.max(d);
+        }
+    }
+    assert!(a.rgba.iter().any(|p| p[0] > 0.0), "{what}: black frame");
+}
+
+/// Renders `ron` with bundles and with the per-ray path and compares them.
+fn compare(ron: &str, what: &str) {
+    let mut bundled = util::scene(ron);
+    let mut per_ray = util::scene(ron);
+    per_ray.spec.tracer.per_ray = true;
+    let (a, ra) = render_one(&mut bundled, 0, Hooks::none()).unwrap();
+    let (b, rb) = render_one(&mut per_ray, 0, Hooks::none()).unwrap();
+    assert_close(&a, &b, what);
+    assert!(ra.counters.bundles > 0, "{what}: no bundles");
+    assert_eq!(rb.counters.bundles, 0, "{what}: per-ray path made bundles");
+    // The same events are counted whichever path traced them.
+    let (mut ca, mut cb) = (ra.counters, rb.counters);
+    for c in [&mut ca, &mut cb] {
+        c.trace_ns = 0;
+        c.split_ns = 0;
+        c.bundles = 0;
+        c.bundle_lanes = 0;
+    }
+    assert_eq!(ca, cb, "{what}: counters differ");
+}
+
+const BRILLIANT: &str = r#"(name: "b", output: (resolution: (48, 36)),
+    tracer: (spp: 2, wavelengths: 9, max_depth: 10, min_throughput: 0.002, shadow_samples: 2),
+    camera: (position: (0.0, 2.6, 1.75), target: (0.0, -0.05, 0.0), fov_deg: 22.0),
+    lights: [(shape: Rect(width: 0.25, height: 0.25), emission: (spectrum: D65, strength: Radiance(60.0)),
+              transform: (translation: (0.621, 1.7, 2.318)), target: (0.0, 0.0, 0.0)),
+             (shape: Disk(radius: 1.6), emission: (spectrum: F11, strength: Radiance(1.0)),
+              transform: (translation: (0.0, 3.0, 0.0)), target: (0.0, 0.0, 0.0))],
+    gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))])"#;
+
+#[test]
+fn bundles_match_per_ray_on_a_brilliant() {
+    compare(BRILLIANT, "brilliant");
+}
+
+#[test]
+fn bundles_match_per_ray_on_a_prism_with_a_line_lamp() {
+    let ron = r#"(name: "p", output: (resolution: (48, 32)),
+        tracer: (spp: 2, wavelengths: 12, background: (spectrum: D65, strength: Radiance(0.02))),
+        camera: (position: (2.52, -1.63, 0.0), target: (0.0, 0.0, 0.0), fov_deg: 32.0),
+        lights: [(shape: Rect(width: 2.0, height: 0.2), emission: (spectrum: Mercury, strength: Radiance(40.0)),
+                  transform: (translation: (-3.78, -2.45, 0.0)), target: (0.0, 0.0, 0.0))],
+        gems: [(shape: Prism(apex_deg: 60.0, height: 1.2, length: 1.6), material: Dielectric(index: Preset("sf11")))])"#;
+    compare(ron, "prism");
+}
+
+#[test]
+fn bundles_match_per_ray_on_an_oval_over_a_diffuse_floor() {
+    // Rays leaving the stone light the floor with shadow rays: the light samples are drawn
+    // in the per-ray order, or the pixels would differ by noise, not rounding.
+    let ron = r#"(name: "o", output: (resolution: (40, 30)),
+        tracer: (spp: 2, wavelengths: 6, shadow_samples: 2),
+        camera: (position: (0.0, 2.0, 2.0), target: (0.0, 0.0, 0.0), fov_deg: 30.0),
+        lights: [(shape: Rect(width: 0.5, height: 0.5), emission: (spectrum: D65, strength: Radiance(30.0)),
+                  transform: (translation: (0.5, 2.0, 0.5)), target: (0.0, 0.0, 0.0))],
+        gems: [(shape: Oval(), material: Dielectric(index: Preset("diamond"))),
+               (shape: Slab(width: 4.0, height: 0.1, depth: 4.0), material: Diffuse(albedo: Constant(0.6)),
+                transform: (translation: (0.0, -0.6, 0.0)))])"#;
+    compare(ron, "oval over a floor");
+}
+
+#[test]
+fn bundles_match_per_ray_with_absorption_and_an_environment() {
+    let ron = r#"(name: "e", output: (resolution: (40, 30)),
+        tracer: (spp: 2, wavelengths: 9),
+        camera: (position: (0.0, 1.5, 2.0), target: (0.0, 0.0, 0.0), fov_deg: 35.0),
+        environment: Builtin(name: "studio"),
+        gems: [(shape: Emerald(), material: Dielectric(index: Preset("sapphire"),
+                 absorption: Some(Table([(380.0, 2.0), (780.0, 0.1)]))))])"#;
+    compare(ron, "emerald cut in a studio");
+}
+
+#[test]
+fn bundles_are_bit_identical_across_thread_counts() {
+    let mut s = util::scene(BRILLIANT);
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let (a, _) = one
+        .install(|| render_one(&mut s, 0, Hooks::none()))
+        .unwrap();
+    let (b, _) = two
+        .install(|| render_one(&mut s, 0, Hooks::none()))
+        .unwrap();
+    let bits = |f: &gemfire::output::film::Film| -> Vec<u32> {
+        f.rgba.iter().flatten().map(|v| v.to_bits()).collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+}
+
+#[test]
+fn no_dispersion_never_splits_and_differs() {
+    let mut on = util::scene(BRILLIANT);
+    let mut off = util::scene(BRILLIANT);
+    off.spec.tracer.dispersion = false;
+    let (a, ra) = render_one(&mut on, 0, Hooks::none()).unwrap();
+    let (b, rb) = render_one(&mut off, 0, Hooks::none()).unwrap();
+    assert!(ra.counters.splits > 0);
+    assert_eq!(rb.counters.splits, 0);
+    assert_eq!(rb.counters.mono_rays, 0);
+    assert_eq!(rb.counters.bundles, 0);
+    assert_ne!(a.rgba, b.rgba);
+}
+
+#[test]
+fn dispersion_round_trips_and_changes_the_settings_hash() {
+    let on = util::scene(BRILLIANT);
+    let mut spec = on.spec.clone();
+    spec.tracer.dispersion = false;
+    let text = gemfire::scene::sequence::to_ron(&spec);
+    assert!(text.contains("dispersion: false"), "{text}");
+    let back = gemfire::scene::sequence::parse(&text, "<t>").unwrap();
+    assert!(!back.tracer.dispersion);
+    let off = gemfire::scene::resolve::resolve(back, "<t>", std::path::Path::new(".")).unwrap();
+    assert_ne!(
+        gemfire::output::provenance::settings_hash(&on),
+        gemfire::output::provenance::settings_hash(&off)
+    );
+}
+
+#[test]
+fn cli_no_dispersion_profile_and_stats_keys() {
+    let dir = util::tempdir();
+    let seq = dir.path().join("b.ron");
+    std::fs::write(&seq, BRILLIANT).unwrap();
+    let out = dir.path().join("out");
+    let seq_s = seq.to_str().unwrap();
+    let out_s = out.to_str().unwrap();
+    let r = util::gemfire(&["render", seq_s, "--out", out_s]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stats = std::fs::read_to_string(out.join("b.stats.jsonl")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stats.lines().next().unwrap()).unwrap();
+    assert!(v["bundles"].as_u64().unwrap() > 0);
+    assert!(v["bundle_lanes"].as_u64().unwrap() > 0);
+    for format in ["table", "csv", "json"] {
+        let r = util::gemfire(&["stats", out_s, "--format", format]);
+        let text = String::from_utf8_lossy(&r.stdout);
+        assert!(r.status.success());
+        assert!(text.contains("bundle"), "{format}: {text}");
+    }
+    // The baseline: no splits, and resume sees the changed setting.
+    let r = util::gemfire(&["render", seq_s, "--out", out_s, "--no-dispersion"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("settings changed"), "{err}");
+    let stats = std::fs::read_to_string(out.join("b.stats.jsonl")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(stats.lines().next().unwrap()).unwrap();
+    assert_eq!(v["splits"].as_u64(), Some(0));
+    // profile prints both renders and the ratio, and writes nothing.
+    let pdir = dir.path().join("p");
+    let r = util::gemfire(&["profile", seq_s, "--out", pdir.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        text.contains("dispersive s") && text.contains("constant s"),
+        "{text}"
+    );
+    assert!(
+        text.contains("overhead") && text.contains("total"),
+        "{text}"
+    );
+    assert!(
+        text.lines().nth(1).unwrap().trim_end().ends_with('x'),
+        "{text}"
+    );
+    assert!(!pdir.exists());
+}
