@@ -192,6 +192,8 @@ pub struct Hull {
     /// The same planes one by one (no padding), for [`Hull::exit_lanes`], which puts
     /// rays rather than planes across the SIMD lanes.
     planes: Vec<(Vec3, f32)>,
+    /// `planes` with each component splatted across a vector: (n_x, n_y, n_z, d).
+    splat: Vec<[Vec4; 4]>,
 }
 
 /// The rays of a wavelength bundle as [`Hull::exit_lanes`] reads them: structure of
@@ -241,6 +243,11 @@ impl Hull {
                 .collect(),
             ..Hull::default()
         };
+        h.splat = h
+            .planes
+            .iter()
+            .map(|&(n, d)| [n.x, n.y, n.z, d].map(Vec4::splat))
+            .collect();
         for q in world.chunks_exact(4) {
             h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
             h.ny.push(Vec4::new(q[0].0.y, q[1].0.y, q[2].0.y, q[3].0.y));
@@ -296,63 +303,160 @@ impl Hull {
 }
 
 impl Hull {
-    /// [`Hull::exit`] for many rays at once, four rays to a SIMD vector and one pass over
-    /// the planes per four rays: `t[k]` is lane k's exit distance (infinite if it finds
-    /// none) and `facet[k]` the index of its plane (see [`Hull::normal`]). Each `t` is
-    /// computed with exactly the operations of [`Hull::exit`] in the same order, so it is
-    /// bit-identical to what the per-ray exit gives for the same ray; only an exact tie
-    /// between two planes may be broken differently.
+    /// [`Hull::exit`] for many rays at once, rays across the SIMD lanes: `t[k]` is lane k's
+    /// exit distance (infinite if it finds none) and `facet[k]` the index of its plane (see
+    /// [`Hull::normal`]). Each `t` is computed with exactly the operations of [`Hull::exit`]
+    /// in the same order, and exact ties go to the plane `exit` picks, so the result is
+    /// bit-identical to the per-ray exit of the same ray.
+    ///
+    /// Up to twelve lanes share one pass over the planes: three vectors of four lanes, each
+    /// with two accumulators (even and odd planes), give six independent compare-select
+    /// chains, so the pass is bound by the divider's throughput rather than by the latency
+    /// of one chain (one group of four with one accumulator ran at a third of the speed).
     pub fn exit_lanes(&self, r: &LaneRays, t: &mut [f32], facet: &mut [u32]) {
         let n = r.dx.len();
+        let mut i = 0;
+        while i < n {
+            let left = n - i;
+            i += if left > 8 {
+                self.exit_group::<3>(r, i, t, facet)
+            } else if left > 4 {
+                self.exit_group::<2>(r, i, t, facet)
+            } else {
+                self.exit_group::<1>(r, i, t, facet)
+            }
+        }
+    }
+
+    /// [`Hull::exit_lanes`] for lanes `i..i + 4G` (fewer at the end); returns 4G.
+    #[inline(always)]
+    fn exit_group<const G: usize>(
+        &self,
+        r: &LaneRays,
+        i: usize,
+        t: &mut [f32],
+        facet: &mut [u32],
+    ) -> usize {
+        let n = r.dx.len();
         let inf = Vec4::splat(f32::INFINITY);
-        let lane4 = |v: &[f32], i: usize, pad: f32| {
-            let mut a = [pad; 4];
-            let m = (n - i).min(4);
-            a[..m].copy_from_slice(&v[i..i + m]);
+        let lane4 = |v: &[f32], g: usize| {
+            // Padding lanes read zero: a zero direction has n·d = 0, never a hit.
+            let mut a = [0.0; 4];
+            let lo = (i + 4 * g).min(n);
+            let hi = (lo + 4).min(n);
+            a[..hi - lo].copy_from_slice(&v[lo..hi]);
             Vec4::from_array(a)
         };
-        for i in (0..n).step_by(4) {
-            // Padding lanes have a zero direction: n·d = 0, never a hit.
-            let (dx, dy, dz) = (
-                lane4(r.dx, i, 0.0),
-                lane4(r.dy, i, 0.0),
-                lane4(r.dz, i, 0.0),
-            );
-            let origins = match r.shared {
-                Some(_) => None,
-                None => Some((
-                    lane4(r.ox, i, 0.0),
-                    lane4(r.oy, i, 0.0),
-                    lane4(r.oz, i, 0.0),
-                )),
-            };
-            let mut best = inf;
-            let mut at = Vec4::ZERO;
-            for (j, &(pn, pd)) in self.planes.iter().enumerate() {
-                let (nx, ny, nz) = (Vec4::splat(pn.x), Vec4::splat(pn.y), Vec4::splat(pn.z));
-                let den = nx * dx + ny * dy + nz * dz;
-                let num = match (r.shared, origins) {
-                    // Scalar f32 arithmetic rounds exactly as each SIMD lane does.
-                    (Some(o), _) => Vec4::splat(pd - (pn.x * o.x + pn.y * o.y + pn.z * o.z)),
-                    (None, Some((ox, oy, oz))) => Vec4::splat(pd) - (nx * ox + ny * oy + nz * oz),
-                    (None, None) => unreachable!("per-lane origins are loaded when not shared"),
+        let dx: [Vec4; G] = std::array::from_fn(|g| lane4(r.dx, g));
+        let dy: [Vec4; G] = std::array::from_fn(|g| lane4(r.dy, g));
+        let dz: [Vec4; G] = std::array::from_fn(|g| lane4(r.dz, g));
+        let mut best = [[inf; 2]; G];
+        let mut at = [[Vec4::ZERO; 2]; G];
+        let mut index = Vec4::ZERO;
+        match r.shared {
+            Some(o) => {
+                // Two planes per step, one to each accumulator, so the accumulators are
+                // named statically and stay in registers.
+                let num = |j: usize| {
+                    let (pn, pd) = self.planes[j];
+                    // Scalar f32 arithmetic rounds exactly as each SIMD lane of `exit` does.
+                    Vec4::splat(pd - (pn.x * o.x + pn.y * o.y + pn.z * o.z))
                 };
-                let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
-                let closer = tj.cmplt(best);
-                best = Vec4::select(closer, tj, best);
-                at = Vec4::select(closer, Vec4::splat(j as f32), at);
+                let mut j = 0;
+                while j + 1 < self.splat.len() {
+                    let [nx0, ny0, nz0, _] = self.splat[j];
+                    let [nx1, ny1, nz1, _] = self.splat[j + 1];
+                    let (num0, num1) = (num(j), num(j + 1));
+                    let index1 = index + Vec4::ONE;
+                    for g in 0..G {
+                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num1 / den, inf);
+                        let closer = tj.cmplt(best[g][1]);
+                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
+                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
+                    }
+                    index += Vec4::splat(2.0);
+                    j += 2;
+                }
+                if j < self.splat.len() {
+                    let [nx, ny, nz, _] = self.splat[j];
+                    let num0 = num(j);
+                    for g in 0..G {
+                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                    }
+                }
             }
-            let m = (n - i).min(4);
-            let (b, a) = (best.to_array(), at.to_array());
-            for k in 0..m {
-                t[i + k] = if b[k].is_finite() {
+            None => {
+                let ox: [Vec4; G] = std::array::from_fn(|g| lane4(r.ox, g));
+                let oy: [Vec4; G] = std::array::from_fn(|g| lane4(r.oy, g));
+                let oz: [Vec4; G] = std::array::from_fn(|g| lane4(r.oz, g));
+                let mut j = 0;
+                while j + 1 < self.splat.len() {
+                    let [nx0, ny0, nz0, pd0] = self.splat[j];
+                    let [nx1, ny1, nz1, pd1] = self.splat[j + 1];
+                    let index1 = index + Vec4::ONE;
+                    for g in 0..G {
+                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
+                        let num = pd0 - (nx0 * ox[g] + ny0 * oy[g] + nz0 * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
+                        let num = pd1 - (nx1 * ox[g] + ny1 * oy[g] + nz1 * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][1]);
+                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
+                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
+                    }
+                    index += Vec4::splat(2.0);
+                    j += 2;
+                }
+                if j < self.splat.len() {
+                    let [nx, ny, nz, pd] = self.splat[j];
+                    for g in 0..G {
+                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
+                        let num = pd - (nx * ox[g] + ny * oy[g] + nz * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                    }
+                }
+            }
+        }
+        for g in 0..G {
+            // The first minimum in plane order: on a tie the lower index wins.
+            let [b0, b1] = best[g];
+            let [a0, a1] = at[g];
+            let odd = b1.cmplt(b0) | (b1.cmpeq(b0) & a1.cmplt(a0));
+            let (b, a) = (
+                Vec4::select(odd, b1, b0).to_array(),
+                Vec4::select(odd, a1, a0).to_array(),
+            );
+            for k in 0..4 {
+                let l = i + 4 * g + k;
+                if l >= n {
+                    break;
+                }
+                t[l] = if b[k].is_finite() {
                     b[k].max(0.0)
                 } else {
                     f32::INFINITY
                 };
-                facet[i + k] = a[k] as u32;
+                facet[l] = a[k] as u32;
             }
         }
+        4 * G
     }
 
     /// The outward normal of plane `facet` of [`Hull::exit_lanes`].
