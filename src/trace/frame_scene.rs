@@ -194,6 +194,15 @@ pub struct Hull {
     planes: Vec<(Vec3, f32)>,
     /// `planes` with each component splatted across a vector: (n_x, n_y, n_z, d).
     splat: Vec<[Vec4; 4]>,
+    /// The planes in file order, as [`Hull::exit_index`] numbers them.
+    by_index: Vec<(Vec3, f32)>,
+    /// Per plane, the planes that touch its facet polygon (share an edge or a vertex):
+    /// `nbr[nbr_start[j]..nbr_start[j + 1]]`. See [`Hull::exit_near`].
+    nbr: Vec<u32>,
+    nbr_start: Vec<u32>,
+    /// How far inside its facet an exit point must be for [`Hull::exit_near`] to trust
+    /// it: far above the rounding of the distances `exit` compares.
+    margin: f32,
 }
 
 /// The rays of a wavelength bundle as [`Hull::exit_lanes`] reads them: structure of
@@ -218,7 +227,7 @@ pub struct LaneRays<'a> {
 
 impl Hull {
     /// The hull of local planes under a transform with uniform scale.
-    pub fn new(planes: &[(Vec3, f32)], t: &Transform) -> Hull {
+    pub fn new(planes: &[(Vec3, f32)], vertices: &[Vec3], t: &Transform) -> Hull {
         let mut world: Vec<(Vec3, f32)> = planes
             .iter()
             .map(|&(n, d)| {
@@ -248,6 +257,32 @@ impl Hull {
             .iter()
             .map(|&(n, d)| [n.x, n.y, n.z, d].map(Vec4::splat))
             .collect();
+        // Facet adjacency from the solid's vertices (the mesh is exactly the intersection
+        // of the half-spaces, so its vertices are the polytope's).
+        let m = t.matrix();
+        let verts: Vec<Vec3> = vertices.iter().map(|&v| m.transform_point3(v)).collect();
+        let extent = verts
+            .iter()
+            .chain(world.iter().map(|p| &p.0))
+            .fold(0.0f32, |a, v| a.max(v.abs().max_element()))
+            .max(world.iter().fold(0.0f32, |a, p| a.max(p.1.abs())));
+        let tol = 1e-4 * (1.0 + extent);
+        h.margin = tol;
+        h.by_index = world
+            .iter()
+            .copied()
+            .filter(|p| p.0 != Vec3::ZERO)
+            .collect();
+        let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < tol;
+        h.nbr_start.push(0);
+        for (j, &pj) in h.by_index.iter().enumerate() {
+            for (k, &pk) in h.by_index.iter().enumerate() {
+                if k != j && verts.iter().any(|&v| on(v, pj) && on(v, pk)) {
+                    h.nbr.push(k as u32);
+                }
+            }
+            h.nbr_start.push(h.nbr.len() as u32);
+        }
         for q in world.chunks_exact(4) {
             h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
             h.ny.push(Vec4::new(q[0].0.y, q[1].0.y, q[2].0.y, q[3].0.y));
@@ -260,6 +295,13 @@ impl Hull {
     /// Where a ray from inside leaves: distance and the outward normal of that facet.
     #[inline]
     pub fn exit(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3)> {
+        self.exit_index(o, d)
+            .map(|(t, j)| (t, self.by_index[j as usize].0))
+    }
+
+    /// [`Hull::exit`] with the facet as a plane index (see [`Hull::plane`]).
+    #[inline]
+    pub fn exit_index(&self, o: Vec3, d: Vec3) -> Option<(f32, u32)> {
         let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
         let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
         let inf = Vec4::splat(f32::INFINITY);
@@ -297,8 +339,59 @@ impl Hull {
             return None;
         }
         let i = a[lane] as usize;
-        let n = Vec3::new(self.nx[i][lane], self.ny[i][lane], self.nz[i][lane]);
-        Some((b[lane].max(0.0), n))
+        Some((b[lane].max(0.0), (4 * i + lane) as u32))
+    }
+
+    /// The outward normal of plane `j` of [`Hull::exit_index`].
+    #[inline]
+    pub fn plane(&self, j: u32) -> Vec3 {
+        self.by_index[j as usize].0
+    }
+
+    /// [`Hull::exit_index`] starting from a guess: the facet a neighbouring lane of the
+    /// same bundle left through, which is almost always this lane's too.
+    ///
+    /// The guess is checked with the facet adjacency: its exit point must lie inside every
+    /// plane touching its polygon by [`margin`](Hull) (then, the hull being convex, inside
+    /// every other plane by as much, so every other plane's distance exceeds this one's by
+    /// far more than rounding and `exit` would pick the same facet); if one neighbour is
+    /// clearly crossed first the search walks to it. Anything closer to a tie goes to
+    /// [`Hull::exit_index`] itself. The distance is computed with `exit`'s operations, so
+    /// the result is bit-identical to it.
+    #[inline]
+    pub fn exit_near(&self, o: Vec3, d: Vec3, guess: u32) -> Option<(f32, u32)> {
+        let mut j = guess as usize;
+        for _ in 0..4 {
+            let (n, pd) = self.by_index[j];
+            let den = n.x * d.x + n.y * d.y + n.z * d.z;
+            if den <= 0.0 {
+                break;
+            }
+            let num = pd - (n.x * o.x + n.y * o.y + n.z * o.z);
+            let t = num / den;
+            let p = o + t * d;
+            let (mut worst, mut at) = (-self.margin, usize::MAX);
+            let mut unsure = false;
+            for &k in &self.nbr[self.nbr_start[j] as usize..self.nbr_start[j + 1] as usize] {
+                let (nk, dk) = self.by_index[k as usize];
+                let s = nk.dot(p) - dk;
+                if s > worst {
+                    if s < self.margin {
+                        unsure = true;
+                    } else {
+                        (worst, at) = (s, k as usize);
+                    }
+                }
+            }
+            if at == usize::MAX {
+                if unsure {
+                    break;
+                }
+                return Some((t.max(0.0), j as u32));
+            }
+            j = at;
+        }
+        self.exit_index(o, d)
     }
 }
 
@@ -678,7 +771,8 @@ pub fn extract_cancellable(
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {
-                hull: (!g.mesh.planes.is_empty()).then(|| Box::new(Hull::new(&g.mesh.planes, t))),
+                hull: (!g.mesh.planes.is_empty())
+                    .then(|| Box::new(Hull::new(&g.mesh.planes, &g.mesh.positions, t))),
                 disperses: d.model.disperses(),
                 n_const: d.model.n(587.6) as f32,
                 n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),

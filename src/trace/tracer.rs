@@ -45,7 +45,7 @@ use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
 use crate::spectral::spectrum::Smooth;
 use crate::trace::environment::{basis, Environment};
-use crate::trace::frame_scene::{Emission, FrameScene, LaneRays, Surface, STRATA_NM};
+use crate::trace::frame_scene::{Emission, FrameScene, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its spectral throughput.
@@ -630,19 +630,25 @@ impl<'a> Tracer<'a> {
             sc.exit_t.resize(n, 0.0);
             sc.exit_facet.resize(n, 0);
             let l = &sc.lanes;
-            hull.exit_lanes(
-                &LaneRays {
-                    shared,
-                    ox: &l.ox[start..],
-                    oy: &l.oy[start..],
-                    oz: &l.oz[start..],
-                    dx: &l.dx[start..],
-                    dy: &l.dy[start..],
-                    dz: &l.dz[start..],
-                },
-                &mut sc.exit_t,
-                &mut sc.exit_facet,
-            );
+            // The first lane searches every plane; each next lane starts from the facet of
+            // the lane before it, which the neighbouring wavelength almost always shares.
+            let mut guess = None;
+            for i in 0..n {
+                let k = start + i;
+                let o = shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k]));
+                let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
+                let hit = match guess {
+                    Some(g) => hull.exit_near(o, d, g),
+                    None => hull.exit_index(o, d),
+                };
+                (sc.exit_t[i], sc.exit_facet[i]) = match hit {
+                    Some((t, j)) => {
+                        guess = Some(j);
+                        (t, j)
+                    }
+                    None => (f32::INFINITY, 0),
+                };
+            }
             let mut kept = start;
             for i in 0..n {
                 let k = start + i;
@@ -662,7 +668,7 @@ impl<'a> Tracer<'a> {
                     self.mono_escape(&r, w);
                     continue;
                 }
-                let normal = hull.normal(w.scratch.exit_facet[i]);
+                let normal = hull.plane(w.scratch.exit_facet[i]);
                 let p = r.o + t * r.d;
                 let entering = r.d.dot(normal) < 0.0;
                 let ns = if entering { normal } else { -normal };
