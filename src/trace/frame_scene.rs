@@ -342,6 +342,12 @@ impl Hull {
         Some((b[lane].max(0.0), (4 * i + lane) as u32))
     }
 
+    /// The number of planes [`Hull::exit_index`] numbers.
+    #[inline]
+    pub fn planes(&self) -> usize {
+        self.by_index.len()
+    }
+
     /// The outward normal of plane `j` of [`Hull::exit_index`].
     #[inline]
     pub fn plane(&self, j: u32) -> Vec3 {

@@ -120,6 +120,14 @@ pub struct Scratch {
     /// Exit distances and facets of one bundle step.
     exit_t: Vec<f32>,
     exit_facet: Vec<u32>,
+    /// Per facet of the hull `next_of_hull`, the facet a bundle's first lane last left
+    /// through after reflecting off it (the last slot: after entering): the guess for the
+    /// next first lane. Only a starting point for [`Hull::exit_near`], whose answer does not
+    /// depend on it, so this per-thread memory cannot change a pixel.
+    ///
+    /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
+    next_facet: Vec<u32>,
+    next_of_hull: u32,
 }
 
 /// The monochromatic rays of one split that entered a convex stone, traced together.
@@ -615,6 +623,14 @@ impl<'a> Tracer<'a> {
             unreachable!("bundles are made only inside convex dielectrics");
         };
         let start = b.start;
+        let planes = hull.planes();
+        if w.scratch.next_of_hull != b.inside || w.scratch.next_facet.len() != planes + 1 {
+            w.scratch.next_of_hull = b.inside;
+            w.scratch.next_facet.clear();
+            w.scratch.next_facet.resize(planes + 1, 0);
+        }
+        // The facet the first lane arrives from (`planes`: the split's entry).
+        let mut from = planes;
         let mut shared = Some(b.origin);
         let mut depth = b.depth;
         w.scratch.escaped.clear();
@@ -630,17 +646,21 @@ impl<'a> Tracer<'a> {
             sc.exit_t.resize(n, 0.0);
             sc.exit_facet.resize(n, 0);
             let l = &sc.lanes;
-            // The first lane searches every plane; each next lane starts from the facet of
-            // the lane before it, which the neighbouring wavelength almost always shares.
+            // Each lane starts from the facet of the lane before it, which the neighbouring
+            // wavelength almost always shares; the first from where the last bundle's first
+            // lane went after the same facet.
             let mut guess = None;
+            let first_guess = sc.next_facet[from];
             for i in 0..n {
                 let k = start + i;
                 let o = shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k]));
                 let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
-                let hit = match guess {
-                    Some(g) => hull.exit_near(o, d, g),
-                    None => hull.exit_index(o, d),
-                };
+                let hit = hull.exit_near(o, d, guess.unwrap_or(first_guess));
+                if i == 0 {
+                    if let Some((_, j)) = hit {
+                        sc.next_facet[from] = j;
+                    }
+                }
                 (sc.exit_t[i], sc.exit_facet[i]) = match hit {
                     Some((t, j)) => {
                         guess = Some(j);
@@ -650,6 +670,7 @@ impl<'a> Tracer<'a> {
                 };
             }
             let mut kept = start;
+            let mut first_from = None;
             for i in 0..n {
                 let k = start + i;
                 let l = &w.scratch.lanes;
@@ -716,6 +737,7 @@ impl<'a> Tracer<'a> {
                         // Stays in the stone: at most one child per lane, so `kept ≤ k`.
                         w.scratch.lanes.keep(k, kept, c.origin(), c.d, cw);
                         kept += 1;
+                        first_from.get_or_insert(w.scratch.exit_facet[i] as usize);
                     } else {
                         w.scratch.escaped.push((
                             id,
@@ -733,6 +755,7 @@ impl<'a> Tracer<'a> {
                 }
             }
             w.scratch.lanes.truncate(kept);
+            from = first_from.unwrap_or(planes);
             shared = None;
             depth += 1;
         }
