@@ -1,6 +1,9 @@
-//! Tracer cost: ray–BVH closest hit on the brilliant, and one 160×90 frame of the default
+//! Tracer cost: ray–BVH closest hit on the brilliant, one 160×90 frame of the default
 //! turntable as a regular tracer (constant index, no splitting) and with N = 9 and 27
-//! wavelengths per split.
+//! wavelengths per split, and the equal-noise efficiency of splitting on a backlit brilliant
+//! (`benches/backlit.ron`): efficiency = 1 / (seconds × noise variance), the variance being
+//! the mean over pixels and channels of (a − b)² / 2 for two renders with different seeds,
+//! computed in the setup and printed; criterion times the render.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -11,7 +14,7 @@ use glam::Vec3;
 use gemfire::render::render_one;
 use gemfire::scene::animation::run_systems;
 use gemfire::scene::resolve::{resolve, Scene};
-use gemfire::scene::sequence::{parse, IndexSpec, MaterialSpec, DEFAULT_SEQUENCE};
+use gemfire::scene::sequence::{parse, DEFAULT_SEQUENCE};
 use gemfire::trace::frame_scene::extract;
 
 /// The default turntable at 160×90 with `wavelengths` per split; `None` replaces the
@@ -23,10 +26,7 @@ pub fn turntable(wavelengths: Option<u32>) -> Scene {
         Some(n) => spec.tracer.wavelengths = n,
         None => {
             spec.tracer.wavelengths = 1;
-            spec.gems[0].material = MaterialSpec::Dielectric {
-                index: IndexSpec::Constant(2.417),
-                absorption: None,
-            };
+            spec.tracer.dispersion = false;
         }
     }
     resolve(spec, "turntable", std::path::Path::new(".")).unwrap()
@@ -99,11 +99,70 @@ fn frames(c: &mut Criterion) {
     g.finish();
 }
 
+/// The backlit brilliant with or without dispersion, with `seed`.
+fn backlit(dispersion: bool, seed: u64) -> Scene {
+    let mut spec = parse(include_str!("backlit.ron"), "backlit").unwrap();
+    spec.tracer.dispersion = dispersion;
+    spec.tracer.seed = seed;
+    resolve(spec, "backlit", std::path::Path::new(".")).unwrap()
+}
+
+/// Noise variance per pixel: mean of (a − b)² / 2 over the RGB of two independent renders.
+fn noise_variance(dispersion: bool) -> f64 {
+    let render = |seed| {
+        render_one(
+            &mut backlit(dispersion, seed),
+            0,
+            gemfire::render::Hooks::none(),
+        )
+        .unwrap()
+        .0
+    };
+    let (a, b) = (render(0), render(1));
+    let mut sum = 0.0f64;
+    for (p, q) in a.rgba.iter().zip(&b.rgba) {
+        for c in 0..3 {
+            let d = (p[c] - q[c]) as f64;
+            sum += d * d / 2.0;
+        }
+    }
+    sum / (3 * a.rgba.len()) as f64
+}
+
+fn efficiency(c: &mut Criterion) {
+    let mut g = c.benchmark_group("backlit brilliant 160x120 16spp");
+    g.sample_size(10);
+    for (label, dispersion) in [("constant index", false), ("N=9", true)] {
+        let var = noise_variance(dispersion);
+        let mut s = backlit(dispersion, 0);
+        let t = std::time::Instant::now();
+        render_one(&mut s, 0, gemfire::render::Hooks::none()).unwrap();
+        let secs = t.elapsed().as_secs_f64();
+        eprintln!(
+            "backlit {label}: noise variance {var:.4e}, one render {secs:.3} s, \
+             efficiency 1/(s·var) {:.4e}",
+            1.0 / (secs * var)
+        );
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                black_box(
+                    render_one(&mut s, 0, gemfire::render::Hooks::none())
+                        .unwrap()
+                        .1
+                        .counters
+                        .rays,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(5));
-    targets = bvh, frames
+    targets = bvh, frames, efficiency
 }
 criterion_main!(benches);
