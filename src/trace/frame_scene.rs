@@ -597,7 +597,24 @@ pub struct FrameScene {
     pub camera: CameraFrame,
     /// Seconds spent building the BVH.
     pub bvh_seconds: f64,
+    /// Per surface: for a convex dielectric, the scene without it (see [`Without`]).
+    without: Vec<Option<Without>>,
 }
+
+/// The frame's triangles minus one convex object's, in their own BVH: a ray that has just
+/// refracted out of a convex object moves away from it and can only meet something else,
+/// so it need not descend through the object's own nodes and triangles (on a one-stone
+/// scene most of the BVH). Built only for scenes with few convex objects and triangles.
+struct Without {
+    bvh: Bvh2,
+    tris: Vec<RtTriangle>,
+    prims: Vec<Prim>,
+}
+
+/// At most this many convex objects get a [`Without`] BVH each.
+const MAX_WITHOUT: usize = 4;
+/// Nor any when the frame has more triangles than this (the builds would cost more).
+const MAX_WITHOUT_TRIANGLES: usize = 1 << 16;
 
 impl FrameScene {
     /// Closest hit: distance and triangle index.
@@ -609,6 +626,29 @@ impl FrameScene {
         let tris = &self.tris;
         if bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)) {
             Some((hit.t, hit.primitive_id as usize))
+        } else {
+            None
+        }
+    }
+
+    /// [`FrameScene::intersect`] for a ray that has just refracted out of convex object
+    /// `left`: the same closest hit (the ray cannot meet `left` again), found without
+    /// `left`'s triangles when a BVH without them exists. Distance, normal and surface.
+    #[inline]
+    pub fn intersect_leaving(&self, left: u32, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
+        let Some(Some(w)) = self.without.get(left as usize) else {
+            let (t, id) = self.intersect(o, d)?;
+            let p = self.prims[id];
+            return Some((t, p.normal, p.surface));
+        };
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        let tris = &w.tris;
+        if w.bvh
+            .ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r))
+        {
+            let p = w.prims[hit.primitive_id as usize];
+            Some((hit.t, p.normal, p.surface))
         } else {
             None
         }
@@ -799,6 +839,7 @@ pub fn extract_cancellable(
         return None;
     }
     let start = std::time::Instant::now();
+    let prims_in = prims.clone();
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
     } else {
@@ -815,6 +856,40 @@ pub fn extract_cancellable(
             .collect();
         (Some(bvh), rt, p)
     };
+    let convex: Vec<u32> = (0..surfaces.len() as u32)
+        .filter(|&i| {
+            matches!(
+                &surfaces[i as usize],
+                Surface::Dielectric { hull: Some(_), .. }
+            )
+        })
+        .collect();
+    let mut without: Vec<Option<Without>> = (0..surfaces.len()).map(|_| None).collect();
+    if convex.len() <= MAX_WITHOUT && tris.len() <= MAX_WITHOUT_TRIANGLES {
+        for &x in &convex {
+            let keep: Vec<usize> = (0..tris.len())
+                .filter(|&i| prims_in[i].surface != x)
+                .collect();
+            if keep.is_empty() {
+                continue;
+            }
+            let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
+            let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
+            without[x as usize] = Some(Without {
+                tris: b
+                    .primitive_indices
+                    .iter()
+                    .map(|&i| RtTriangle::from(&sub[i as usize]))
+                    .collect(),
+                prims: b
+                    .primitive_indices
+                    .iter()
+                    .map(|&i| prims_in[keep[i as usize]])
+                    .collect(),
+                bvh: b,
+            });
+        }
+    }
     let bvh_seconds = start.elapsed().as_secs_f64();
 
     let cam = world
@@ -850,5 +925,6 @@ pub fn extract_cancellable(
                 .unwrap_or(cam.position.distance(cam.target)),
         },
         bvh_seconds,
+        without,
     })
 }

@@ -79,6 +79,9 @@ struct MonoRay {
     lambda: f32,
     kind: Mono,
     throughput: f32,
+    /// The convex object this ray has just refracted out of, when a bundle made it (so
+    /// its next hit can skip that object), else [`OUTSIDE`].
+    left: u32,
 }
 
 /// `inside` of a ray in the air (or in an object without a hull, found by the BVH).
@@ -581,6 +584,7 @@ impl<'a> Tracer<'a> {
                 lambda,
                 kind,
                 throughput: weight,
+                left: OUTSIDE,
             });
         };
         if s.has_smooth_emission {
@@ -682,6 +686,7 @@ impl<'a> Tracer<'a> {
                     lambda: l.lambda[k],
                     kind: l.kind[k],
                     throughput: l.weight[k],
+                    left: OUTSIDE,
                 };
                 let (ior, id) = (l.ior[k], l.id[k]);
                 let t = w.scratch.exit_t[i];
@@ -748,6 +753,7 @@ impl<'a> Tracer<'a> {
                                 inside: c.inside,
                                 depth: depth + 1,
                                 throughput: cw,
+                                left: b.inside,
                                 ..r
                             },
                         ));
@@ -820,6 +826,7 @@ impl<'a> Tracer<'a> {
             inside: b.inside,
             depth: b.depth + 1,
             throughput: weight,
+            left: OUTSIDE,
             ..*r
         });
     }
@@ -850,7 +857,12 @@ impl<'a> Tracer<'a> {
         let s = self.scene;
         w.n.rays += 1;
         w.n.mono_casts += 1;
-        let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
+        let hit = if r.left != OUTSIDE && r.inside == OUTSIDE {
+            s.intersect_leaving(r.left, r.o, r.d)
+        } else {
+            next_hit(s, r.o, r.d, r.inside)
+        };
+        let Some((t, normal, surface)) = hit else {
             self.mono_escape(&r, w);
             return;
         };
