@@ -200,6 +200,10 @@ pub struct Hull {
     /// `nbr[nbr_start[j]..nbr_start[j + 1]]`. See [`Hull::exit_near`].
     nbr: Vec<u32>,
     nbr_start: Vec<u32>,
+    /// The same neighbour planes four to a vector, (n_x, n_y, n_z, d) each, padded with
+    /// planes no point comes near: `nbr4[nbr4_start[j]..nbr4_start[j + 1]]`.
+    nbr4: Vec<[Vec4; 4]>,
+    nbr4_start: Vec<u32>,
     /// How far inside its facet an exit point must be for [`Hull::exit_near`] to trust
     /// it: far above the rounding of the distances `exit` compares.
     margin: f32,
@@ -282,6 +286,21 @@ impl Hull {
                 }
             }
             h.nbr_start.push(h.nbr.len() as u32);
+        }
+        h.nbr4_start.push(0);
+        for j in 0..h.by_index.len() {
+            let list = &h.nbr[h.nbr_start[j] as usize..h.nbr_start[j + 1] as usize];
+            for q in list.chunks(4) {
+                // Padding: a zero normal at offset f32::MAX, far behind every point.
+                let mut c = [[0.0f32; 4]; 4];
+                c[3] = [f32::MAX; 4];
+                for (l, &k) in q.iter().enumerate() {
+                    let (n, d) = h.by_index[k as usize];
+                    (c[0][l], c[1][l], c[2][l], c[3][l]) = (n.x, n.y, n.z, d);
+                }
+                h.nbr4.push(c.map(Vec4::from_array));
+            }
+            h.nbr4_start.push(h.nbr4.len() as u32);
         }
         for q in world.chunks_exact(4) {
             h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
@@ -376,6 +395,17 @@ impl Hull {
             let num = pd - (n.x * o.x + n.y * o.y + n.z * o.z);
             let t = num / den;
             let p = o + t * d;
+            // Fast path, four neighbours at a time: every one clearly behind `p`.
+            let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
+            let near = Vec4::splat(-self.margin);
+            let mut flags = 0;
+            for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
+                let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
+                flags |= s.cmpgt(near).bitmask();
+            }
+            if flags == 0 {
+                return Some((t.max(0.0), j as u32));
+            }
             let (mut worst, mut at) = (-self.margin, usize::MAX);
             let mut unsure = false;
             for &k in &self.nbr[self.nbr_start[j] as usize..self.nbr_start[j + 1] as usize] {
