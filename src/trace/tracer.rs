@@ -131,6 +131,9 @@ pub struct Scratch {
     /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
     next_facet: Vec<u32>,
     next_of_hull: u32,
+    /// Counting-sort space for the escapes of a bundle.
+    run_end: Vec<u32>,
+    slot: Vec<u32>,
 }
 
 /// The monochromatic rays of one split that entered a convex stone, traced together.
@@ -766,12 +769,31 @@ impl<'a> Tracer<'a> {
             depth += 1;
         }
         w.scratch.lanes.truncate(start);
-        // Popped last-pushed first: so pushed by lane, and within a lane deepest first.
-        w.scratch
-            .escaped
-            .sort_unstable_by_key(|e| (e.0, std::cmp::Reverse(e.1)));
+        // Popped last-pushed first: so pushed by lane, and within a lane deepest first. The
+        // escapes were recorded a step at a time (depth ascending), so a counting sort by
+        // lane, filling each lane's run from its end, gives that order in linear time (a
+        // comparison sort of them took a third of the bundle time at N = 27).
         let sc = &mut *w.scratch;
-        sc.mono.extend(sc.escaped.drain(..).map(|e| e.2));
+        let lanes = sc.escaped.iter().map(|e| e.0 as usize + 1).max().unwrap_or(0);
+        sc.run_end.clear();
+        sc.run_end.resize(lanes + 1, 0);
+        for e in &sc.escaped {
+            sc.run_end[e.0 as usize + 1] += 1;
+        }
+        for l in 0..lanes {
+            sc.run_end[l + 1] += sc.run_end[l];
+        }
+        // `run_end[l + 1]` is now the end of lane l's run; fill runs backwards.
+        sc.slot.clear();
+        sc.slot.resize(sc.escaped.len(), 0);
+        for (i, e) in sc.escaped.iter().enumerate() {
+            let end = &mut sc.run_end[e.0 as usize + 1];
+            *end -= 1;
+            sc.slot[*end as usize] = i as u32;
+        }
+        sc.mono
+            .extend(sc.slot.iter().map(|&i| sc.escaped[i as usize].2));
+        sc.escaped.clear();
     }
 
     /// Whether a ray of a hit at `depth` with `weight` is traced: the cut-offs of
