@@ -774,7 +774,12 @@ impl<'a> Tracer<'a> {
         // lane, filling each lane's run from its end, gives that order in linear time (a
         // comparison sort of them took a third of the bundle time at N = 27).
         let sc = &mut *w.scratch;
-        let lanes = sc.escaped.iter().map(|e| e.0 as usize + 1).max().unwrap_or(0);
+        let lanes = sc
+            .escaped
+            .iter()
+            .map(|e| e.0 as usize + 1)
+            .max()
+            .unwrap_or(0);
         sc.run_end.clear();
         sc.run_end.resize(lanes + 1, 0);
         for e in &sc.escaped {
