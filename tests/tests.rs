@@ -4,6 +4,7 @@ mod util;
 
 mod animation;
 mod asc;
+mod bundles;
 mod caustics;
 mod colour;
 mod compositing;

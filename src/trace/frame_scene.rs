@@ -289,11 +289,49 @@ pub struct Hull {
     ny: Vec<Vec4>,
     nz: Vec<Vec4>,
     d: Vec<Vec4>,
+    /// The same planes one by one (no padding), for [`Hull::exit_lanes`], which puts
+    /// rays rather than planes across the SIMD lanes.
+    planes: Vec<(Vec3, f32)>,
+    /// `planes` with each component splatted across a vector: (n_x, n_y, n_z, d).
+    splat: Vec<[Vec4; 4]>,
+    /// The planes in file order, as [`Hull::exit_index`] numbers them.
+    by_index: Vec<(Vec3, f32)>,
+    /// Per plane, the planes that touch its facet polygon (share an edge or a vertex):
+    /// `nbr[nbr_start[j]..nbr_start[j + 1]]`. See [`Hull::exit_near`].
+    nbr: Vec<u32>,
+    nbr_start: Vec<u32>,
+    /// The same neighbour planes four to a vector, (n_x, n_y, n_z, d) each, padded with
+    /// planes no point comes near: `nbr4[nbr4_start[j]..nbr4_start[j + 1]]`.
+    nbr4: Vec<[Vec4; 4]>,
+    nbr4_start: Vec<u32>,
+    /// How far inside its facet an exit point must be for [`Hull::exit_near`] to trust
+    /// it: far above the rounding of the distances `exit` compares.
+    margin: f32,
+}
+
+/// The rays of a wavelength bundle as [`Hull::exit_lanes`] reads them: structure of
+/// arrays, one entry per lane.
+pub struct LaneRays<'a> {
+    /// The origin every lane shares, if they share one (right after a split): then the
+    /// plane offset `d_i − n_i·o` is computed once per plane instead of once per lane.
+    pub shared: Option<Vec3>,
+    /// Per-lane origins (read when `shared` is `None`).
+    pub ox: &'a [f32],
+    /// Per-lane origins, y.
+    pub oy: &'a [f32],
+    /// Per-lane origins, z.
+    pub oz: &'a [f32],
+    /// Per-lane directions, x.
+    pub dx: &'a [f32],
+    /// Per-lane directions, y.
+    pub dy: &'a [f32],
+    /// Per-lane directions, z.
+    pub dz: &'a [f32],
 }
 
 impl Hull {
     /// The hull of local planes under a transform with uniform scale.
-    pub fn new(planes: &[(Vec3, f32)], t: &Transform) -> Hull {
+    pub fn new(planes: &[(Vec3, f32)], vertices: &[Vec3], t: &Transform) -> Hull {
         let mut world: Vec<(Vec3, f32)> = planes
             .iter()
             .map(|&(n, d)| {
@@ -305,7 +343,65 @@ impl Hull {
         while !world.len().is_multiple_of(4) {
             world.push((Vec3::ZERO, 1.0));
         }
-        let mut h = Hull::default();
+        // `exit` breaks an exact tie (a ray through an edge) by SIMD lane, then even chunk
+        // before odd, then chunk: `exit_lanes` visits the planes in that order and keeps the
+        // first minimum, so both choose the same facet.
+        let mut order: Vec<usize> = (0..world.len()).collect();
+        order.sort_by_key(|&j| (j % 4, (j / 4) % 2, j / 4));
+        let mut h = Hull {
+            planes: order
+                .into_iter()
+                .map(|j| world[j])
+                .filter(|p| p.0 != Vec3::ZERO)
+                .collect(),
+            ..Hull::default()
+        };
+        h.splat = h
+            .planes
+            .iter()
+            .map(|&(n, d)| [n.x, n.y, n.z, d].map(Vec4::splat))
+            .collect();
+        // Facet adjacency from the solid's vertices (the mesh is exactly the intersection
+        // of the half-spaces, so its vertices are the polytope's).
+        let m = t.matrix();
+        let verts: Vec<Vec3> = vertices.iter().map(|&v| m.transform_point3(v)).collect();
+        let extent = verts
+            .iter()
+            .chain(world.iter().map(|p| &p.0))
+            .fold(0.0f32, |a, v| a.max(v.abs().max_element()))
+            .max(world.iter().fold(0.0f32, |a, p| a.max(p.1.abs())));
+        let tol = 1e-4 * (1.0 + extent);
+        h.margin = tol;
+        h.by_index = world
+            .iter()
+            .copied()
+            .filter(|p| p.0 != Vec3::ZERO)
+            .collect();
+        let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < tol;
+        h.nbr_start.push(0);
+        for (j, &pj) in h.by_index.iter().enumerate() {
+            for (k, &pk) in h.by_index.iter().enumerate() {
+                if k != j && verts.iter().any(|&v| on(v, pj) && on(v, pk)) {
+                    h.nbr.push(k as u32);
+                }
+            }
+            h.nbr_start.push(h.nbr.len() as u32);
+        }
+        h.nbr4_start.push(0);
+        for j in 0..h.by_index.len() {
+            let list = &h.nbr[h.nbr_start[j] as usize..h.nbr_start[j + 1] as usize];
+            for q in list.chunks(4) {
+                // Padding: a zero normal at offset f32::MAX, far behind every point.
+                let mut c = [[0.0f32; 4]; 4];
+                c[3] = [f32::MAX; 4];
+                for (l, &k) in q.iter().enumerate() {
+                    let (n, d) = h.by_index[k as usize];
+                    (c[0][l], c[1][l], c[2][l], c[3][l]) = (n.x, n.y, n.z, d);
+                }
+                h.nbr4.push(c.map(Vec4::from_array));
+            }
+            h.nbr4_start.push(h.nbr4.len() as u32);
+        }
         for q in world.chunks_exact(4) {
             h.nx.push(Vec4::new(q[0].0.x, q[1].0.x, q[2].0.x, q[3].0.x));
             h.ny.push(Vec4::new(q[0].0.y, q[1].0.y, q[2].0.y, q[3].0.y));
@@ -318,6 +414,13 @@ impl Hull {
     /// Where a ray from inside leaves: distance and the outward normal of that facet.
     #[inline]
     pub fn exit(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3)> {
+        self.exit_index(o, d)
+            .map(|(t, j)| (t, self.by_index[j as usize].0))
+    }
+
+    /// [`Hull::exit`] with the facet as a plane index (see [`Hull::plane`]).
+    #[inline]
+    pub fn exit_index(&self, o: Vec3, d: Vec3) -> Option<(f32, u32)> {
         let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
         let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
         let inf = Vec4::splat(f32::INFINITY);
@@ -355,8 +458,240 @@ impl Hull {
             return None;
         }
         let i = a[lane] as usize;
-        let n = Vec3::new(self.nx[i][lane], self.ny[i][lane], self.nz[i][lane]);
-        Some((b[lane].max(0.0), n))
+        Some((b[lane].max(0.0), (4 * i + lane) as u32))
+    }
+
+    /// The number of planes [`Hull::exit_index`] numbers.
+    #[inline]
+    pub fn planes(&self) -> usize {
+        self.by_index.len()
+    }
+
+    /// The outward normal of plane `j` of [`Hull::exit_index`].
+    #[inline]
+    pub fn plane(&self, j: u32) -> Vec3 {
+        self.by_index[j as usize].0
+    }
+
+    /// [`Hull::exit_index`] starting from a guess: the facet a neighbouring lane of the
+    /// same bundle left through, which is almost always this lane's too.
+    ///
+    /// The guess is checked with the facet adjacency: its exit point must lie inside every
+    /// plane touching its polygon by [`margin`](Hull) (then, the hull being convex, inside
+    /// every other plane by as much, so every other plane's distance exceeds this one's by
+    /// far more than rounding and `exit` would pick the same facet); if one neighbour is
+    /// clearly crossed first the search walks to it. Anything closer to a tie goes to
+    /// [`Hull::exit_index`] itself. The distance is computed with `exit`'s operations, so
+    /// the result is bit-identical to it.
+    #[inline]
+    pub fn exit_near(&self, o: Vec3, d: Vec3, guess: u32) -> Option<(f32, u32)> {
+        let mut j = guess as usize;
+        for _ in 0..4 {
+            let (n, pd) = self.by_index[j];
+            let den = n.x * d.x + n.y * d.y + n.z * d.z;
+            if den <= 0.0 {
+                break;
+            }
+            let num = pd - (n.x * o.x + n.y * o.y + n.z * o.z);
+            let t = num / den;
+            let p = o + t * d;
+            // Fast path, four neighbours at a time: every one clearly behind `p`.
+            let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
+            let near = Vec4::splat(-self.margin);
+            let mut flags = 0;
+            for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
+                let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
+                flags |= s.cmpgt(near).bitmask();
+            }
+            if flags == 0 {
+                return Some((t.max(0.0), j as u32));
+            }
+            let (mut worst, mut at) = (-self.margin, usize::MAX);
+            let mut unsure = false;
+            for &k in &self.nbr[self.nbr_start[j] as usize..self.nbr_start[j + 1] as usize] {
+                let (nk, dk) = self.by_index[k as usize];
+                let s = nk.dot(p) - dk;
+                if s > worst {
+                    if s < self.margin {
+                        unsure = true;
+                    } else {
+                        (worst, at) = (s, k as usize);
+                    }
+                }
+            }
+            if at == usize::MAX {
+                if unsure {
+                    break;
+                }
+                return Some((t.max(0.0), j as u32));
+            }
+            j = at;
+        }
+        self.exit_index(o, d)
+    }
+}
+
+impl Hull {
+    /// [`Hull::exit`] for many rays at once, rays across the SIMD lanes: `t[k]` is lane k's
+    /// exit distance (infinite if it finds none) and `facet[k]` the index of its plane (see
+    /// [`Hull::normal`]). Each `t` is computed with exactly the operations of [`Hull::exit`]
+    /// in the same order, and exact ties go to the plane `exit` picks, so the result is
+    /// bit-identical to the per-ray exit of the same ray.
+    ///
+    /// Up to twelve lanes share one pass over the planes: three vectors of four lanes, each
+    /// with two accumulators (even and odd planes), give six independent compare-select
+    /// chains, so the pass is bound by the divider's throughput rather than by the latency
+    /// of one chain (one group of four with one accumulator ran at a third of the speed).
+    pub fn exit_lanes(&self, r: &LaneRays, t: &mut [f32], facet: &mut [u32]) {
+        let n = r.dx.len();
+        let mut i = 0;
+        while i < n {
+            let left = n - i;
+            i += if left > 8 {
+                self.exit_group::<3>(r, i, t, facet)
+            } else if left > 4 {
+                self.exit_group::<2>(r, i, t, facet)
+            } else {
+                self.exit_group::<1>(r, i, t, facet)
+            }
+        }
+    }
+
+    /// [`Hull::exit_lanes`] for lanes `i..i + 4G` (fewer at the end); returns 4G.
+    #[inline(always)]
+    fn exit_group<const G: usize>(
+        &self,
+        r: &LaneRays,
+        i: usize,
+        t: &mut [f32],
+        facet: &mut [u32],
+    ) -> usize {
+        let n = r.dx.len();
+        let inf = Vec4::splat(f32::INFINITY);
+        let lane4 = |v: &[f32], g: usize| {
+            // Padding lanes read zero: a zero direction has n·d = 0, never a hit.
+            let mut a = [0.0; 4];
+            let lo = (i + 4 * g).min(n);
+            let hi = (lo + 4).min(n);
+            a[..hi - lo].copy_from_slice(&v[lo..hi]);
+            Vec4::from_array(a)
+        };
+        let dx: [Vec4; G] = std::array::from_fn(|g| lane4(r.dx, g));
+        let dy: [Vec4; G] = std::array::from_fn(|g| lane4(r.dy, g));
+        let dz: [Vec4; G] = std::array::from_fn(|g| lane4(r.dz, g));
+        let mut best = [[inf; 2]; G];
+        let mut at = [[Vec4::ZERO; 2]; G];
+        let mut index = Vec4::ZERO;
+        match r.shared {
+            Some(o) => {
+                // Two planes per step, one to each accumulator, so the accumulators are
+                // named statically and stay in registers.
+                let num = |j: usize| {
+                    let (pn, pd) = self.planes[j];
+                    // Scalar f32 arithmetic rounds exactly as each SIMD lane of `exit` does.
+                    Vec4::splat(pd - (pn.x * o.x + pn.y * o.y + pn.z * o.z))
+                };
+                let mut j = 0;
+                while j + 1 < self.splat.len() {
+                    let [nx0, ny0, nz0, _] = self.splat[j];
+                    let [nx1, ny1, nz1, _] = self.splat[j + 1];
+                    let (num0, num1) = (num(j), num(j + 1));
+                    let index1 = index + Vec4::ONE;
+                    for g in 0..G {
+                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num1 / den, inf);
+                        let closer = tj.cmplt(best[g][1]);
+                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
+                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
+                    }
+                    index += Vec4::splat(2.0);
+                    j += 2;
+                }
+                if j < self.splat.len() {
+                    let [nx, ny, nz, _] = self.splat[j];
+                    let num0 = num(j);
+                    for g in 0..G {
+                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                    }
+                }
+            }
+            None => {
+                let ox: [Vec4; G] = std::array::from_fn(|g| lane4(r.ox, g));
+                let oy: [Vec4; G] = std::array::from_fn(|g| lane4(r.oy, g));
+                let oz: [Vec4; G] = std::array::from_fn(|g| lane4(r.oz, g));
+                let mut j = 0;
+                while j + 1 < self.splat.len() {
+                    let [nx0, ny0, nz0, pd0] = self.splat[j];
+                    let [nx1, ny1, nz1, pd1] = self.splat[j + 1];
+                    let index1 = index + Vec4::ONE;
+                    for g in 0..G {
+                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
+                        let num = pd0 - (nx0 * ox[g] + ny0 * oy[g] + nz0 * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
+                        let num = pd1 - (nx1 * ox[g] + ny1 * oy[g] + nz1 * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][1]);
+                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
+                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
+                    }
+                    index += Vec4::splat(2.0);
+                    j += 2;
+                }
+                if j < self.splat.len() {
+                    let [nx, ny, nz, pd] = self.splat[j];
+                    for g in 0..G {
+                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
+                        let num = pd - (nx * ox[g] + ny * oy[g] + nz * oz[g]);
+                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
+                        let closer = tj.cmplt(best[g][0]);
+                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
+                        at[g][0] = Vec4::select(closer, index, at[g][0]);
+                    }
+                }
+            }
+        }
+        for g in 0..G {
+            // The first minimum in plane order: on a tie the lower index wins.
+            let [b0, b1] = best[g];
+            let [a0, a1] = at[g];
+            let odd = b1.cmplt(b0) | (b1.cmpeq(b0) & a1.cmplt(a0));
+            let (b, a) = (
+                Vec4::select(odd, b1, b0).to_array(),
+                Vec4::select(odd, a1, a0).to_array(),
+            );
+            for k in 0..4 {
+                let l = i + 4 * g + k;
+                if l >= n {
+                    break;
+                }
+                t[l] = if b[k].is_finite() {
+                    b[k].max(0.0)
+                } else {
+                    f32::INFINITY
+                };
+                facet[l] = a[k] as u32;
+            }
+        }
+        4 * G
+    }
+
+    /// The outward normal of plane `facet` of [`Hull::exit_lanes`].
+    #[inline]
+    pub fn normal(&self, facet: u32) -> Vec3 {
+        self.planes[facet as usize].0
     }
 }
 
@@ -395,7 +730,24 @@ pub struct FrameScene {
     pub specular_bounds: Vec<(Vec3, f32)>,
     /// Seconds spent building the BVH.
     pub bvh_seconds: f64,
+    /// Per surface: for a convex dielectric, the scene without it (see [`Without`]).
+    without: Vec<Option<Without>>,
 }
+
+/// The frame's triangles minus one convex object's, in their own BVH: a ray that has just
+/// refracted out of a convex object moves away from it and can only meet something else,
+/// so it need not descend through the object's own nodes and triangles (on a one-stone
+/// scene most of the BVH). Built only for scenes with few convex objects and triangles.
+struct Without {
+    bvh: Bvh2,
+    tris: Vec<RtTriangle>,
+    prims: Vec<Prim>,
+}
+
+/// At most this many convex objects get a [`Without`] BVH each.
+const MAX_WITHOUT: usize = 4;
+/// Nor any when the frame has more triangles than this (the builds would cost more).
+const MAX_WITHOUT_TRIANGLES: usize = 1 << 16;
 
 impl FrameScene {
     /// Closest hit: distance and triangle index.
@@ -407,6 +759,29 @@ impl FrameScene {
         let tris = &self.tris;
         if bvh.ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r)) {
             Some((hit.t, hit.primitive_id as usize))
+        } else {
+            None
+        }
+    }
+
+    /// [`FrameScene::intersect`] for a ray that has just refracted out of convex object
+    /// `left`: the same closest hit (the ray cannot meet `left` again), found without
+    /// `left`'s triangles when a BVH without them exists. Distance, normal and surface.
+    #[inline]
+    pub fn intersect_leaving(&self, left: u32, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
+        let Some(Some(w)) = self.without.get(left as usize) else {
+            let (t, id) = self.intersect(o, d)?;
+            let p = self.prims[id];
+            return Some((t, p.normal, p.surface));
+        };
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        let tris = &w.tris;
+        if w.bvh
+            .ray_traverse(ray, &mut hit, |r, id| tris[id].intersect(r))
+        {
+            let p = w.prims[hit.primitive_id as usize];
+            Some((hit.t, p.normal, p.surface))
         } else {
             None
         }
@@ -582,7 +957,8 @@ pub fn extract_cancellable(
         let surface = surfaces.len() as u32;
         surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {
-                hull: (!g.mesh.planes.is_empty()).then(|| Box::new(Hull::new(&g.mesh.planes, t))),
+                hull: (!g.mesh.planes.is_empty())
+                    .then(|| Box::new(Hull::new(&g.mesh.planes, &g.mesh.positions, t))),
                 disperses: d.model.disperses(),
                 n_const: d.model.n(587.6) as f32,
                 n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),
@@ -615,6 +991,7 @@ pub fn extract_cancellable(
         return None;
     }
     let start = std::time::Instant::now();
+    let prims_in = prims.clone();
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
     } else {
@@ -631,6 +1008,40 @@ pub fn extract_cancellable(
             .collect();
         (Some(bvh), rt, p)
     };
+    let convex: Vec<u32> = (0..surfaces.len() as u32)
+        .filter(|&i| {
+            matches!(
+                &surfaces[i as usize],
+                Surface::Dielectric { hull: Some(_), .. }
+            )
+        })
+        .collect();
+    let mut without: Vec<Option<Without>> = (0..surfaces.len()).map(|_| None).collect();
+    if convex.len() <= MAX_WITHOUT && tris.len() <= MAX_WITHOUT_TRIANGLES {
+        for &x in &convex {
+            let keep: Vec<usize> = (0..tris.len())
+                .filter(|&i| prims_in[i].surface != x)
+                .collect();
+            if keep.is_empty() {
+                continue;
+            }
+            let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
+            let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
+            without[x as usize] = Some(Without {
+                tris: b
+                    .primitive_indices
+                    .iter()
+                    .map(|&i| RtTriangle::from(&sub[i as usize]))
+                    .collect(),
+                prims: b
+                    .primitive_indices
+                    .iter()
+                    .map(|&i| prims_in[keep[i as usize]])
+                    .collect(),
+                bvh: b,
+            });
+        }
+    }
     let bvh_seconds = start.elapsed().as_secs_f64();
 
     let cam = world
@@ -667,5 +1078,6 @@ pub fn extract_cancellable(
         },
         specular_bounds,
         bvh_seconds,
+        without,
     })
 }

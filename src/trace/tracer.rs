@@ -86,6 +86,9 @@ struct MonoRay {
     lambda: f32,
     kind: Mono,
     throughput: f32,
+    /// The convex object this ray has just refracted out of, when a bundle made it (so
+    /// its next hit can skip that object), else [`OUTSIDE`].
+    left: u32,
 }
 
 /// `inside` of a ray in the air (or in an object without a hull, found by the BVH).
@@ -117,6 +120,122 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
 pub struct Scratch {
     white: Vec<WhiteRay>,
     mono: Vec<MonoRay>,
+    /// Wavelength bundles waiting to be traced, in creation order.
+    bundles: Vec<Bundle>,
+    /// The lanes of every waiting bundle, bundle after bundle.
+    lanes: Lanes,
+    /// The refracted rays that left the stone while a bundle was traced, with their lane
+    /// and depth (to queue them in the per-ray order).
+    escaped: Vec<(u32, u32, MonoRay)>,
+    /// Exit distances and facets of one bundle step.
+    exit_t: Vec<f32>,
+    exit_facet: Vec<u32>,
+    /// Per facet of the hull `next_of_hull`, the facet a bundle's first lane last left
+    /// through after reflecting off it (the last slot: after entering): the guess for the
+    /// next first lane. Only a starting point for [`Hull::exit_near`], whose answer does not
+    /// depend on it, so this per-thread memory cannot change a pixel.
+    ///
+    /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
+    next_facet: Vec<u32>,
+    next_of_hull: u32,
+    /// Counting-sort space for the escapes of a bundle.
+    run_end: Vec<u32>,
+    slot: Vec<u32>,
+}
+
+/// The monochromatic rays of one split that entered a convex stone, traced together.
+///
+/// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
+/// two branches the reflection stays inside and the refraction leaves. So each lane's tree
+/// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
+/// and a step is: the exit of every lane from the hull planes in one SIMD pass
+/// ([`Hull::exit_lanes`]), then Fresnel and Snell per lane. Lanes that refract out leave
+/// the bundle for the per-ray path (they may meet anything); lanes that die (depth,
+/// weight) are dropped. Lanes hitting different facets need no splitting: the exit pass
+/// is per lane anyway.
+///
+/// [`Hull::exit_lanes`]: crate::trace::frame_scene::Hull::exit_lanes
+#[derive(Clone, Copy)]
+struct Bundle {
+    /// The stone (a convex dielectric's surface id).
+    inside: u32,
+    /// The origin all lanes share (the split point pushed inside).
+    origin: Vec3,
+    /// Depth of every lane.
+    depth: u32,
+    /// First lane in `Scratch::lanes`.
+    start: usize,
+    /// The mono stack's length when the bundle was made: it is traced when the stack is
+    /// back to this length, which is when the per-ray path would have reached its rays.
+    mono_len: usize,
+}
+
+/// Lanes in structure-of-arrays form.
+#[derive(Default)]
+struct Lanes {
+    ox: Vec<f32>,
+    oy: Vec<f32>,
+    oz: Vec<f32>,
+    dx: Vec<f32>,
+    dy: Vec<f32>,
+    dz: Vec<f32>,
+    lambda: Vec<f32>,
+    kind: Vec<Mono>,
+    weight: Vec<f32>,
+    /// n(λ) of the stone, computed once at the split.
+    ior: Vec<f32>,
+    /// The lane's position in its split (the order the per-ray path pushed them).
+    id: Vec<u32>,
+}
+
+impl Lanes {
+    fn len(&self) -> usize {
+        self.dx.len()
+    }
+
+    fn truncate(&mut self, n: usize) {
+        self.ox.truncate(n);
+        self.oy.truncate(n);
+        self.oz.truncate(n);
+        self.dx.truncate(n);
+        self.dy.truncate(n);
+        self.dz.truncate(n);
+        self.lambda.truncate(n);
+        self.kind.truncate(n);
+        self.weight.truncate(n);
+        self.ior.truncate(n);
+        self.id.truncate(n);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push(&mut self, o: Vec3, d: Vec3, lambda: f32, kind: Mono, weight: f32, ior: f32, id: u32) {
+        self.ox.push(o.x);
+        self.oy.push(o.y);
+        self.oz.push(o.z);
+        self.dx.push(d.x);
+        self.dy.push(d.y);
+        self.dz.push(d.z);
+        self.lambda.push(lambda);
+        self.kind.push(kind);
+        self.weight.push(weight);
+        self.ior.push(ior);
+        self.id.push(id);
+    }
+
+    /// Moves lane `from` to `to` (`to ≤ from`): compaction in place, order kept.
+    fn keep(&mut self, from: usize, to: usize, o: Vec3, d: Vec3, weight: f32) {
+        self.ox[to] = o.x;
+        self.oy[to] = o.y;
+        self.oz[to] = o.z;
+        self.dx[to] = d.x;
+        self.dy[to] = d.y;
+        self.dz[to] = d.z;
+        self.lambda[to] = self.lambda[from];
+        self.kind[to] = self.kind[from];
+        self.weight[to] = weight;
+        self.ior[to] = self.ior[from];
+        self.id[to] = self.id[from];
+    }
 }
 
 /// The result of one camera sample.
@@ -229,6 +348,8 @@ impl<'a> Tracer<'a> {
         n.camera_rays += 1;
         scratch.white.clear();
         scratch.mono.clear();
+        scratch.bundles.clear();
+        scratch.lanes.truncate(0);
         let jitter = match self.settings.wavelength_mode {
             WavelengthMode::Uniform => 0.5,
             WavelengthMode::Stratified => sampler.get(Purpose::Wavelength, 0),
@@ -258,12 +379,24 @@ impl<'a> Tracer<'a> {
             }
             self.white_ray(r, &mut w, false);
         }
-        if !w.scratch.mono.is_empty() {
+        if !w.scratch.mono.is_empty() || !w.scratch.bundles.is_empty() {
             let mono_start = Instant::now();
-            while let Some(r) = w.scratch.mono.pop() {
+            loop {
                 if self.cancelled() {
                     break;
                 }
+                // A bundle is traced when the per-ray path would have reached its rays: once
+                // every ray queued after it is done.
+                if let Some(b) = w.scratch.bundles.last().copied() {
+                    if b.mono_len == w.scratch.mono.len() {
+                        w.scratch.bundles.pop();
+                        self.trace_bundle(b, &mut w);
+                        continue;
+                    }
+                }
+                let Some(r) = w.scratch.mono.pop() else {
+                    break;
+                };
                 self.mono_ray(r, &mut w);
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
@@ -368,7 +501,9 @@ impl<'a> Tracer<'a> {
                     d: reflect(r.d, ns),
                     depth: r.depth,
                 };
-                if *disperses {
+                // Without dispersion (`tracer.dispersion: false`) the material keeps its
+                // constant index n_D and a white ray goes through it like glass.
+                if *disperses && self.settings.dispersion {
                     let hit = SplitAt {
                         media,
                         p,
@@ -428,7 +563,24 @@ impl<'a> Tracer<'a> {
             w.n.cut_depth += 1;
             return;
         }
-        let spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
+        // The strata entering a convex stone go into one bundle (unless the per-ray path
+        // is asked for); any other refraction queues them one by one.
+        let bundled = !self.settings.per_ray
+            && h.media.refracted != OUTSIDE
+            && s.hull(h.media.refracted).is_some();
+        let origin = h.p - h.ns * offset(h.p);
+        if bundled {
+            let b = Bundle {
+                inside: h.media.refracted,
+                origin,
+                depth: h.depth + 1,
+                start: w.scratch.lanes.len(),
+                mono_len: w.scratch.mono.len(),
+            };
+            w.scratch.bundles.push(b);
+        }
+        let mut lane_id = 0u32;
+        let mut spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
             let ior = model.n(lambda as f64) as f32;
             let eta = if h.entering { 1.0 / ior } else { ior };
             let Some((dt, _)) = refract(h.d, h.ns, eta) else {
@@ -444,14 +596,22 @@ impl<'a> Tracer<'a> {
                 w.n.cut_weight += 1;
                 return;
             }
+            if bundled {
+                w.scratch
+                    .lanes
+                    .push(origin, dt, lambda, kind, weight, ior, lane_id);
+                lane_id += 1;
+                return;
+            }
             w.scratch.mono.push(MonoRay {
-                o: h.p - h.ns * offset(h.p),
+                o: origin,
                 d: dt,
                 depth: h.depth + 1,
                 inside: h.media.refracted,
                 lambda,
                 kind,
                 throughput: weight,
+                left: OUTSIDE,
             });
         };
         if s.has_smooth_emission {
@@ -469,6 +629,215 @@ impl<'a> Tracer<'a> {
             }
             spawn(l, Mono::Line(i as u32), w);
         }
+        if bundled {
+            if lane_id == 0 {
+                w.scratch.bundles.pop();
+            } else {
+                w.n.bundles += 1;
+            }
+        }
+    }
+
+    /// Traces a wavelength bundle until every lane has left the stone or died: the rays
+    /// that refract out are queued on the mono stack in the order the per-ray path would
+    /// have traced them (lane by lane, last lane first, each lane's escapes in bounce
+    /// order), so diffuse hits beyond draw the same light samples. Every lane-step does what
+    /// [`Tracer::mono_ray`] does for a ray inside a convex stone, with the same arithmetic.
+    fn trace_bundle(&self, b: Bundle, w: &mut Walk) {
+        let s = self.scene;
+        let Surface::Dielectric {
+            absorption,
+            hull: Some(hull),
+            ..
+        } = &s.surfaces[b.inside as usize]
+        else {
+            unreachable!("bundles are made only inside convex dielectrics");
+        };
+        let start = b.start;
+        let planes = hull.planes();
+        if w.scratch.next_of_hull != b.inside || w.scratch.next_facet.len() != planes + 1 {
+            w.scratch.next_of_hull = b.inside;
+            w.scratch.next_facet.clear();
+            w.scratch.next_facet.resize(planes + 1, 0);
+        }
+        // The facet the first lane arrives from (`planes`: the split's entry).
+        let mut from = planes;
+        let mut shared = Some(b.origin);
+        let mut depth = b.depth;
+        w.scratch.escaped.clear();
+        loop {
+            let n = w.scratch.lanes.len() - start;
+            if n == 0 || self.cancelled() {
+                break;
+            }
+            w.n.rays += n as u64;
+            w.n.mono_casts += n as u64;
+            w.n.bundle_lanes += n as u64;
+            let sc = &mut *w.scratch;
+            sc.exit_t.resize(n, 0.0);
+            sc.exit_facet.resize(n, 0);
+            let l = &sc.lanes;
+            // Each lane starts from the facet of the lane before it, which the neighbouring
+            // wavelength almost always shares; the first from where the last bundle's first
+            // lane went after the same facet.
+            let mut guess = None;
+            let first_guess = sc.next_facet[from];
+            for i in 0..n {
+                let k = start + i;
+                let o = shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k]));
+                let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
+                let hit = hull.exit_near(o, d, guess.unwrap_or(first_guess));
+                if i == 0 {
+                    if let Some((_, j)) = hit {
+                        sc.next_facet[from] = j;
+                    }
+                }
+                (sc.exit_t[i], sc.exit_facet[i]) = match hit {
+                    Some((t, j)) => {
+                        guess = Some(j);
+                        (t, j)
+                    }
+                    None => (f32::INFINITY, 0),
+                };
+            }
+            let mut kept = start;
+            let mut first_from = None;
+            for i in 0..n {
+                let k = start + i;
+                let l = &w.scratch.lanes;
+                let r = MonoRay {
+                    o: shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k])),
+                    d: Vec3::new(l.dx[k], l.dy[k], l.dz[k]),
+                    depth,
+                    inside: b.inside,
+                    lambda: l.lambda[k],
+                    kind: l.kind[k],
+                    throughput: l.weight[k],
+                    left: OUTSIDE,
+                };
+                let (ior, id) = (l.ior[k], l.id[k]);
+                let t = w.scratch.exit_t[i];
+                if !t.is_finite() {
+                    self.mono_escape(&r, w);
+                    continue;
+                }
+                let normal = hull.plane(w.scratch.exit_facet[i]);
+                let p = r.o + t * r.d;
+                let entering = r.d.dot(normal) < 0.0;
+                let ns = if entering { normal } else { -normal };
+                let media = Media::at(b.inside, true, entering);
+                let refl = Bounce {
+                    inside: media.reflected,
+                    p,
+                    ns,
+                    d: reflect(r.d, ns),
+                    depth: r.depth,
+                };
+                let mut weight = r.throughput;
+                if !entering {
+                    if let Some(a) = absorption {
+                        weight *= (-a.eval(r.lambda) * t).exp();
+                    }
+                }
+                let eta = if entering { 1.0 / ior } else { ior };
+                // The children, reflection first as `mono_ray` queues them.
+                let mut children = [(refl, weight), (refl, 0.0)];
+                let count = match refract(r.d, ns, eta) {
+                    None => {
+                        w.n.tir += 1;
+                        1
+                    }
+                    Some((dt, _)) => {
+                        let f = fresnel_dielectric(-r.d.dot(ns), eta);
+                        children[0].1 = weight * f;
+                        children[1] = (
+                            Bounce {
+                                d: dt,
+                                inside: media.refracted,
+                                ..refl
+                            },
+                            weight * (1.0 - f),
+                        );
+                        2
+                    }
+                };
+                for &(c, cw) in &children[..count] {
+                    if !self.admit(w, c.depth, cw) {
+                        continue;
+                    }
+                    if c.inside == b.inside {
+                        // Stays in the stone: at most one child per lane, so `kept ≤ k`.
+                        w.scratch.lanes.keep(k, kept, c.origin(), c.d, cw);
+                        kept += 1;
+                        first_from.get_or_insert(w.scratch.exit_facet[i] as usize);
+                    } else {
+                        w.scratch.escaped.push((
+                            id,
+                            depth,
+                            MonoRay {
+                                o: c.origin(),
+                                d: c.d,
+                                inside: c.inside,
+                                depth: depth + 1,
+                                throughput: cw,
+                                left: b.inside,
+                                ..r
+                            },
+                        ));
+                    }
+                }
+            }
+            w.scratch.lanes.truncate(kept);
+            from = first_from.unwrap_or(planes);
+            shared = None;
+            depth += 1;
+        }
+        w.scratch.lanes.truncate(start);
+        // Popped last-pushed first: so pushed by lane, and within a lane deepest first. The
+        // escapes were recorded a step at a time (depth ascending), so a counting sort by
+        // lane, filling each lane's run from its end, gives that order in linear time (a
+        // comparison sort of them took a third of the bundle time at N = 27).
+        let sc = &mut *w.scratch;
+        let lanes = sc
+            .escaped
+            .iter()
+            .map(|e| e.0 as usize + 1)
+            .max()
+            .unwrap_or(0);
+        sc.run_end.clear();
+        sc.run_end.resize(lanes + 1, 0);
+        for e in &sc.escaped {
+            sc.run_end[e.0 as usize + 1] += 1;
+        }
+        for l in 0..lanes {
+            sc.run_end[l + 1] += sc.run_end[l];
+        }
+        // `run_end[l + 1]` is now the end of lane l's run; fill runs backwards.
+        sc.slot.clear();
+        sc.slot.resize(sc.escaped.len(), 0);
+        for (i, e) in sc.escaped.iter().enumerate() {
+            let end = &mut sc.run_end[e.0 as usize + 1];
+            *end -= 1;
+            sc.slot[*end as usize] = i as u32;
+        }
+        sc.mono
+            .extend(sc.slot.iter().map(|&i| sc.escaped[i as usize].2));
+        sc.escaped.clear();
+    }
+
+    /// Whether a ray of a hit at `depth` with `weight` is traced: the cut-offs of
+    /// [`Tracer::push_mono`], counted the same way.
+    #[inline]
+    fn admit(&self, w: &mut Walk, depth: u32, weight: f32) -> bool {
+        if depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += 1;
+            return false;
+        }
+        if weight < self.settings.min_throughput {
+            w.n.cut_weight += 1;
+            return false;
+        }
+        true
     }
 
     /// Queues a white ray leaving `b.p` along `b.d`, unless the depth limit or the
@@ -508,6 +877,7 @@ impl<'a> Tracer<'a> {
             inside: b.inside,
             depth: b.depth + 1,
             throughput: weight,
+            left: OUTSIDE,
             ..*r
         });
     }
@@ -521,18 +891,30 @@ impl<'a> Tracer<'a> {
         }
     }
 
+    /// A monochromatic ray that leaves the scene: what it sees of the environment or the
+    /// background.
+    fn mono_escape(&self, r: &MonoRay, w: &mut Walk) {
+        let s = self.scene;
+        let seen = match (&s.environment, r.kind) {
+            (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
+            // A smooth map has no lines.
+            (Some(_), Mono::Line(_)) => 0.0,
+            (None, _) => self.mono_emission(&s.background, r),
+        };
+        w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
+    }
+
     fn mono_ray(&self, r: MonoRay, w: &mut Walk) {
         let s = self.scene;
         w.n.rays += 1;
         w.n.mono_casts += 1;
-        let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            let seen = match (&s.environment, r.kind) {
-                (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
-                // A smooth map has no lines.
-                (Some(_), Mono::Line(_)) => 0.0,
-                (None, _) => self.mono_emission(&s.background, &r),
-            };
-            w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
+        let hit = if r.left != OUTSIDE && r.inside == OUTSIDE {
+            s.intersect_leaving(r.left, r.o, r.d)
+        } else {
+            next_hit(s, r.o, r.d, r.inside)
+        };
+        let Some((t, normal, surface)) = hit else {
+            self.mono_escape(&r, w);
             return;
         };
         let p = r.o + t * r.d;
