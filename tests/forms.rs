@@ -204,3 +204,50 @@ fn bad_cut_parameters_are_refused() {
         assert!(gem_mesh(&shape(ron)).is_err(), "{ron} accepted");
     }
 }
+
+/// The volume of the intersection of `planes` by counting the centres of a 160³ grid over
+/// its bounding box that lie inside every plane: an estimate independent of the mesh.
+fn grid_volume(planes: &[(glam::Vec3, f32)], lo: glam::Vec3, hi: glam::Vec3) -> f64 {
+    const N: usize = 160;
+    let step = (hi - lo) / N as f32;
+    let mut inside = 0usize;
+    for i in 0..N {
+        for j in 0..N {
+            for k in 0..N {
+                let p = lo + step * glam::Vec3::new(i as f32 + 0.5, j as f32 + 0.5, k as f32 + 0.5);
+                inside += planes.iter().all(|(n, d)| n.dot(p) <= *d) as usize;
+            }
+        }
+    }
+    inside as f64 * (step.x * step.y * step.z) as f64
+}
+
+#[test]
+fn every_convex_cut_encloses_the_volume_of_its_half_spaces() {
+    // The mesh's volume (divergence theorem over its triangles) against an independent
+    // count of grid points inside all of its facet planes: the mesh is that solid, with no
+    // facet lost or inverted.
+    for ron in [
+        "Brilliant()",
+        "Emerald()",
+        "Baguette()",
+        "Oval()",
+        "Pear()",
+        "Marquise()",
+        "Cushion()",
+        "Princess()",
+        "QuartzCrystal()",
+    ] {
+        let m = gem_mesh(&shape(ron)).unwrap();
+        let (lo, hi) = m.positions.iter().fold(
+            (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let grid = grid_volume(&m.planes, lo, hi);
+        let mesh = m.volume() as f64;
+        assert!(
+            (grid - mesh).abs() <= 0.01 * mesh,
+            "{ron}: mesh volume {mesh}, grid {grid}"
+        );
+    }
+}
