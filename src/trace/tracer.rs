@@ -1012,10 +1012,8 @@ impl<'a> Tracer<'a> {
         let m = self.settings.shadow_samples;
         let eps = offset(p);
         let o = p + ns * eps;
-        match e.cone {
-            Cone::Lambert => {}
-            Cone::Collimated => return self.beam_direct(o, ns, e, w),
-            Cone::Spot { .. } => return self.spot_direct(o, ns, e, w),
+        if e.cone == Cone::Collimated {
+            return self.beam_direct(o, ns, e, w);
         }
         let mut g = 0.0;
         for k in 0..m {
@@ -1030,13 +1028,15 @@ impl<'a> Tracer<'a> {
             let wn = to / dist;
             let cos_p = ns.dot(wn);
             let cos_l = -nl.dot(wn);
-            if cos_p <= 0.0 || cos_l <= 0.0 {
+            // 1 for a Lambertian emitter (so its estimate is unchanged), the spot's falloff.
+            let prof = e.cone.profile(cos_l);
+            if cos_p <= 0.0 || cos_l <= 0.0 || prof <= 0.0 {
                 continue;
             }
             w.n.rays += 1;
             w.n.shadow_rays += 1;
             if !s.occluded(o, wn, dist * (1.0 - 1e-4) - eps) {
-                g += cos_p * cos_l / d2;
+                g += prof * cos_p * cos_l / d2;
             }
         }
         g * e.area / (m as f32 * PI)
@@ -1061,37 +1061,6 @@ impl<'a> Tracer<'a> {
             return 0.0;
         }
         cos_p / PI
-    }
-
-    /// [`Tracer::direct`] of a spot: area samples weighted by its profile.
-    fn spot_direct(&self, o: Vec3, ns: Vec3, e: &Emitter, w: &mut Walk) -> f32 {
-        let s = self.scene;
-        let m = self.settings.shadow_samples;
-        let eps = offset(o);
-        let mut g = 0.0;
-        for k in 0..m {
-            if self.cancelled() {
-                break;
-            }
-            let u = (k as f32 + w.sampler.next_light()) / m as f32;
-            let (q, nl) = e.sample(u, w.sampler.next_light(), w.sampler.next_light());
-            let to = q - o;
-            let d2 = to.length_squared();
-            let dist = d2.sqrt();
-            let wn = to / dist;
-            let cos_p = ns.dot(wn);
-            let cos_l = -nl.dot(wn);
-            let prof = e.cone.profile(cos_l);
-            if cos_p <= 0.0 || cos_l <= 0.0 || prof <= 0.0 {
-                continue;
-            }
-            w.n.rays += 1;
-            w.n.shadow_rays += 1;
-            if !s.occluded(o, wn, dist * (1.0 - 1e-4) - eps) {
-                g += prof * cos_p * cos_l / d2;
-            }
-        }
-        g * e.area / (m as f32 * PI)
     }
 }
 
