@@ -289,11 +289,6 @@ pub struct Hull {
     ny: Vec<Vec4>,
     nz: Vec<Vec4>,
     d: Vec<Vec4>,
-    /// The same planes one by one (no padding), for [`Hull::exit_lanes`], which puts
-    /// rays rather than planes across the SIMD lanes.
-    planes: Vec<(Vec3, f32)>,
-    /// `planes` with each component splatted across a vector: (n_x, n_y, n_z, d).
-    splat: Vec<[Vec4; 4]>,
     /// The planes in file order, as [`Hull::exit_index`] numbers them.
     by_index: Vec<(Vec3, f32)>,
     /// Per plane, the planes that touch its facet polygon (share an edge or a vertex):
@@ -307,26 +302,6 @@ pub struct Hull {
     /// How far inside its facet an exit point must be for [`Hull::exit_near`] to trust
     /// it: far above the rounding of the distances `exit` compares.
     margin: f32,
-}
-
-/// The rays of a wavelength bundle as [`Hull::exit_lanes`] reads them: structure of
-/// arrays, one entry per lane.
-pub struct LaneRays<'a> {
-    /// The origin every lane shares, if they share one (right after a split): then the
-    /// plane offset `d_i − n_i·o` is computed once per plane instead of once per lane.
-    pub shared: Option<Vec3>,
-    /// Per-lane origins (read when `shared` is `None`).
-    pub ox: &'a [f32],
-    /// Per-lane origins, y.
-    pub oy: &'a [f32],
-    /// Per-lane origins, z.
-    pub oz: &'a [f32],
-    /// Per-lane directions, x.
-    pub dx: &'a [f32],
-    /// Per-lane directions, y.
-    pub dy: &'a [f32],
-    /// Per-lane directions, z.
-    pub dz: &'a [f32],
 }
 
 impl Hull {
@@ -343,24 +318,7 @@ impl Hull {
         while !world.len().is_multiple_of(4) {
             world.push((Vec3::ZERO, 1.0));
         }
-        // `exit` breaks an exact tie (a ray through an edge) by SIMD lane, then even chunk
-        // before odd, then chunk: `exit_lanes` visits the planes in that order and keeps the
-        // first minimum, so both choose the same facet.
-        let mut order: Vec<usize> = (0..world.len()).collect();
-        order.sort_by_key(|&j| (j % 4, (j / 4) % 2, j / 4));
-        let mut h = Hull {
-            planes: order
-                .into_iter()
-                .map(|j| world[j])
-                .filter(|p| p.0 != Vec3::ZERO)
-                .collect(),
-            ..Hull::default()
-        };
-        h.splat = h
-            .planes
-            .iter()
-            .map(|&(n, d)| [n.x, n.y, n.z, d].map(Vec4::splat))
-            .collect();
+        let mut h = Hull::default();
         // Facet adjacency from the solid's vertices (the mesh is exactly the intersection
         // of the half-spaces, so its vertices are the polytope's).
         let m = t.matrix();
@@ -528,170 +486,6 @@ impl Hull {
             j = at;
         }
         self.exit_index(o, d)
-    }
-}
-
-impl Hull {
-    /// [`Hull::exit`] for many rays at once, rays across the SIMD lanes: `t[k]` is lane k's
-    /// exit distance (infinite if it finds none) and `facet[k]` the index of its plane (see
-    /// [`Hull::normal`]). Each `t` is computed with exactly the operations of [`Hull::exit`]
-    /// in the same order, and exact ties go to the plane `exit` picks, so the result is
-    /// bit-identical to the per-ray exit of the same ray.
-    ///
-    /// Up to twelve lanes share one pass over the planes: three vectors of four lanes, each
-    /// with two accumulators (even and odd planes), give six independent compare-select
-    /// chains, so the pass is bound by the divider's throughput rather than by the latency
-    /// of one chain (one group of four with one accumulator ran at a third of the speed).
-    pub fn exit_lanes(&self, r: &LaneRays, t: &mut [f32], facet: &mut [u32]) {
-        let n = r.dx.len();
-        let mut i = 0;
-        while i < n {
-            let left = n - i;
-            i += if left > 8 {
-                self.exit_group::<3>(r, i, t, facet)
-            } else if left > 4 {
-                self.exit_group::<2>(r, i, t, facet)
-            } else {
-                self.exit_group::<1>(r, i, t, facet)
-            }
-        }
-    }
-
-    /// [`Hull::exit_lanes`] for lanes `i..i + 4G` (fewer at the end); returns 4G.
-    #[inline(always)]
-    fn exit_group<const G: usize>(
-        &self,
-        r: &LaneRays,
-        i: usize,
-        t: &mut [f32],
-        facet: &mut [u32],
-    ) -> usize {
-        let n = r.dx.len();
-        let inf = Vec4::splat(f32::INFINITY);
-        let lane4 = |v: &[f32], g: usize| {
-            // Padding lanes read zero: a zero direction has n·d = 0, never a hit.
-            let mut a = [0.0; 4];
-            let lo = (i + 4 * g).min(n);
-            let hi = (lo + 4).min(n);
-            a[..hi - lo].copy_from_slice(&v[lo..hi]);
-            Vec4::from_array(a)
-        };
-        let dx: [Vec4; G] = std::array::from_fn(|g| lane4(r.dx, g));
-        let dy: [Vec4; G] = std::array::from_fn(|g| lane4(r.dy, g));
-        let dz: [Vec4; G] = std::array::from_fn(|g| lane4(r.dz, g));
-        let mut best = [[inf; 2]; G];
-        let mut at = [[Vec4::ZERO; 2]; G];
-        let mut index = Vec4::ZERO;
-        match r.shared {
-            Some(o) => {
-                // Two planes per step, one to each accumulator, so the accumulators are
-                // named statically and stay in registers.
-                let num = |j: usize| {
-                    let (pn, pd) = self.planes[j];
-                    // Scalar f32 arithmetic rounds exactly as each SIMD lane of `exit` does.
-                    Vec4::splat(pd - (pn.x * o.x + pn.y * o.y + pn.z * o.z))
-                };
-                let mut j = 0;
-                while j + 1 < self.splat.len() {
-                    let [nx0, ny0, nz0, _] = self.splat[j];
-                    let [nx1, ny1, nz1, _] = self.splat[j + 1];
-                    let (num0, num1) = (num(j), num(j + 1));
-                    let index1 = index + Vec4::ONE;
-                    for g in 0..G {
-                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
-                        let closer = tj.cmplt(best[g][0]);
-                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
-                        at[g][0] = Vec4::select(closer, index, at[g][0]);
-                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num1 / den, inf);
-                        let closer = tj.cmplt(best[g][1]);
-                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
-                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
-                    }
-                    index += Vec4::splat(2.0);
-                    j += 2;
-                }
-                if j < self.splat.len() {
-                    let [nx, ny, nz, _] = self.splat[j];
-                    let num0 = num(j);
-                    for g in 0..G {
-                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num0 / den, inf);
-                        let closer = tj.cmplt(best[g][0]);
-                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
-                        at[g][0] = Vec4::select(closer, index, at[g][0]);
-                    }
-                }
-            }
-            None => {
-                let ox: [Vec4; G] = std::array::from_fn(|g| lane4(r.ox, g));
-                let oy: [Vec4; G] = std::array::from_fn(|g| lane4(r.oy, g));
-                let oz: [Vec4; G] = std::array::from_fn(|g| lane4(r.oz, g));
-                let mut j = 0;
-                while j + 1 < self.splat.len() {
-                    let [nx0, ny0, nz0, pd0] = self.splat[j];
-                    let [nx1, ny1, nz1, pd1] = self.splat[j + 1];
-                    let index1 = index + Vec4::ONE;
-                    for g in 0..G {
-                        let den = nx0 * dx[g] + ny0 * dy[g] + nz0 * dz[g];
-                        let num = pd0 - (nx0 * ox[g] + ny0 * oy[g] + nz0 * oz[g]);
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
-                        let closer = tj.cmplt(best[g][0]);
-                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
-                        at[g][0] = Vec4::select(closer, index, at[g][0]);
-                        let den = nx1 * dx[g] + ny1 * dy[g] + nz1 * dz[g];
-                        let num = pd1 - (nx1 * ox[g] + ny1 * oy[g] + nz1 * oz[g]);
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
-                        let closer = tj.cmplt(best[g][1]);
-                        best[g][1] = Vec4::select(closer, tj, best[g][1]);
-                        at[g][1] = Vec4::select(closer, index1, at[g][1]);
-                    }
-                    index += Vec4::splat(2.0);
-                    j += 2;
-                }
-                if j < self.splat.len() {
-                    let [nx, ny, nz, pd] = self.splat[j];
-                    for g in 0..G {
-                        let den = nx * dx[g] + ny * dy[g] + nz * dz[g];
-                        let num = pd - (nx * ox[g] + ny * oy[g] + nz * oz[g]);
-                        let tj = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
-                        let closer = tj.cmplt(best[g][0]);
-                        best[g][0] = Vec4::select(closer, tj, best[g][0]);
-                        at[g][0] = Vec4::select(closer, index, at[g][0]);
-                    }
-                }
-            }
-        }
-        for g in 0..G {
-            // The first minimum in plane order: on a tie the lower index wins.
-            let [b0, b1] = best[g];
-            let [a0, a1] = at[g];
-            let odd = b1.cmplt(b0) | (b1.cmpeq(b0) & a1.cmplt(a0));
-            let (b, a) = (
-                Vec4::select(odd, b1, b0).to_array(),
-                Vec4::select(odd, a1, a0).to_array(),
-            );
-            for k in 0..4 {
-                let l = i + 4 * g + k;
-                if l >= n {
-                    break;
-                }
-                t[l] = if b[k].is_finite() {
-                    b[k].max(0.0)
-                } else {
-                    f32::INFINITY
-                };
-                facet[l] = a[k] as u32;
-            }
-        }
-        4 * G
-    }
-
-    /// The outward normal of plane `facet` of [`Hull::exit_lanes`].
-    #[inline]
-    pub fn normal(&self, facet: u32) -> Vec3 {
-        self.planes[facet as usize].0
     }
 }
 

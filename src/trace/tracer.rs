@@ -148,13 +148,13 @@ pub struct Scratch {
 /// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
 /// two branches the reflection stays inside and the refraction leaves. So each lane's tree
 /// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
-/// and a step is: the exit of every lane from the hull planes in one SIMD pass
-/// ([`Hull::exit_lanes`]), then Fresnel and Snell per lane. Lanes that refract out leave
+/// and a step is: the exit of every lane from the hull planes ([`Hull::exit_near`], which
+/// starts from the facet the neighbouring lane left by), then Fresnel and Snell per lane. Lanes that refract out leave
 /// the bundle for the per-ray path (they may meet anything); lanes that die (depth,
 /// weight) are dropped. Lanes hitting different facets need no splitting: the exit pass
 /// is per lane anyway.
 ///
-/// [`Hull::exit_lanes`]: crate::trace::frame_scene::Hull::exit_lanes
+/// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
 #[derive(Clone, Copy)]
 struct Bundle {
     /// The stone (a convex dielectric's surface id).
