@@ -5,7 +5,8 @@
 
 use std::path::PathBuf;
 
-use gemfire::shapes::asc::{self, AscError};
+use gemfire::shapes::asc;
+use gemfire::shapes::MeshFileError;
 use gemfire::shapes::{gem_mesh, Brilliant, Mesh, Shape};
 
 fn design(name: &str) -> PathBuf {
@@ -14,7 +15,7 @@ fn design(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn parse(text: &str) -> Result<asc::Stone, AscError> {
+fn parse(text: &str) -> Result<asc::Stone, MeshFileError> {
     asc::parse(text, "t.asc").and_then(|d| asc::build(&d, "t.asc"))
 }
 

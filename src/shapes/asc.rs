@@ -33,50 +33,13 @@
 
 use std::path::Path;
 
+use crate::shapes::{convex_from_planes, Mesh, MeshFileError, Plane};
 use glam::DVec3;
-use thiserror::Error;
-
-use crate::shapes::{convex_from_planes, Mesh, Plane};
 
 /// The largest index gear accepted.
 pub const MAX_TEETH: u32 = 10_000;
 /// The most facets a design may have (a real one has under 200).
 pub const MAX_FACETS: usize = 10_000;
-
-/// What can go wrong reading a design.
-#[derive(Debug, Error)]
-pub enum AscError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// Why.
-        source: crate::input::InputError,
-    },
-    /// A malformed line.
-    #[error("{path}:{line}: {what}")]
-    Syntax {
-        /// The file.
-        path: String,
-        /// 1-based line.
-        line: usize,
-        /// What is wrong.
-        what: String,
-    },
-    /// The facets do not bound a solid.
-    #[error("{path}: the facets do not close a solid")]
-    Open {
-        /// The file.
-        path: String,
-    },
-    /// No tiers at all.
-    #[error("{path}: the design has no facets (no `a` tier lines)")]
-    Empty {
-        /// The file.
-        path: String,
-    },
-}
 
 /// One tier: an angle and distance cut at several indices.
 #[derive(Clone, Debug, PartialEq)]
@@ -135,8 +98,8 @@ pub fn decode(bytes: &[u8]) -> String {
 }
 
 /// Parses design text; `path` names it in errors.
-pub fn parse(text: &str, path: &str) -> Result<Design, AscError> {
-    let err = |line: usize, what: String| AscError::Syntax {
+pub fn parse(text: &str, path: &str) -> Result<Design, MeshFileError> {
+    let err = |line: usize, what: String| MeshFileError::Syntax {
         path: path.to_string(),
         line,
         what,
@@ -172,7 +135,7 @@ pub fn parse(text: &str, path: &str) -> Result<Design, AscError> {
             continue;
         }
         let rest_after = |tag: &str| raw.trim_start()[tag.len()..].trim().to_string();
-        let number = |s: &str, what: &str| -> Result<f64, AscError> {
+        let number = |s: &str, what: &str| -> Result<f64, MeshFileError> {
             match s.parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
                 _ => Err(err(line, format!("{what} {s:?} is not a number"))),
@@ -284,8 +247,9 @@ pub fn parse(text: &str, path: &str) -> Result<Design, AscError> {
         return Err(err(1, "not a GemCAD design: the file is empty".into()));
     }
     if d.tiers.is_empty() {
-        return Err(AscError::Empty {
+        return Err(MeshFileError::Shape {
             path: path.to_string(),
+            what: "the design has no facets (no `a` tier lines)",
         });
     }
     if let Some(t) = d.tiers.iter().find(|t| t.indices.is_empty()) {
@@ -302,9 +266,9 @@ fn tier_tokens<'a>(
     teeth: u32,
     line: usize,
     path: &str,
-) -> Result<usize, AscError> {
+) -> Result<usize, MeshFileError> {
     let before = tier.indices.len();
-    let err = |what: String| AscError::Syntax {
+    let err = |what: String| MeshFileError::Syntax {
         path: path.to_string(),
         line,
         what,
@@ -378,9 +342,10 @@ pub struct Stone {
 }
 
 /// Builds the stone of a design.
-pub fn build(d: &Design, path: &str) -> Result<Stone, AscError> {
-    let open = || AscError::Open {
+pub fn build(d: &Design, path: &str) -> Result<Stone, MeshFileError> {
+    let open = || MeshFileError::Shape {
         path: path.to_string(),
+        what: "the facets do not close a solid",
     };
     // First at unit size (the largest distance 1, well inside the clipper's box), to find the
     // girdle; then again at the final scale, so the planes are exact at that scale.
@@ -428,10 +393,10 @@ pub fn build(d: &Design, path: &str) -> Result<Stone, AscError> {
 
 /// Reads, parses and builds a design file (a regular file of at most
 /// [`MAX_MESH_BYTES`](crate::input::MAX_MESH_BYTES)).
-pub fn load(path: &Path) -> Result<Stone, AscError> {
+pub fn load(path: &Path) -> Result<Stone, MeshFileError> {
     let name = path.display().to_string();
     let bytes = crate::input::read_regular(path, crate::input::MAX_MESH_BYTES, "design file")
-        .map_err(|source| AscError::Io {
+        .map_err(|source| MeshFileError::Io {
             path: name.clone(),
             source,
         })?;

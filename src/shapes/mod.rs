@@ -75,6 +75,39 @@ impl Mesh {
     }
 }
 
+/// Why a mesh or design file (Wavefront OBJ, GemCAD `.asc`) could not become a shape. Both
+/// readers share it: a file that cannot be read, a malformed line, or a whole that makes no
+/// solid, each naming the file (and the line).
+#[derive(Debug, Error)]
+pub enum MeshFileError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: crate::input::InputError,
+    },
+    /// A malformed record.
+    #[error("{path}:{line}: {what}")]
+    Syntax {
+        /// The file.
+        path: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        what: String,
+    },
+    /// The file reads but makes no solid (no faces, facets that do not close).
+    #[error("{path}: {what}")]
+    Shape {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        what: &'static str,
+    },
+}
+
 /// What can be wrong with a shape's parameters.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ShapeError {

@@ -3,42 +3,14 @@
 
 use std::path::Path;
 
+use crate::shapes::{Mesh, MeshFileError};
 use glam::Vec3;
-use thiserror::Error;
-
-use crate::shapes::Mesh;
-
-/// What can go wrong reading an OBJ file.
-#[derive(Debug, Error)]
-pub enum ObjError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: String,
-        /// Why.
-        source: crate::input::InputError,
-    },
-    /// A malformed record.
-    #[error("{path}:{line}: {what}")]
-    Syntax {
-        /// The file.
-        path: String,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        what: String,
-    },
-    /// No triangles.
-    #[error("{0}: the file has no faces")]
-    Empty(String),
-}
 
 /// Reads an OBJ file into a mesh; each face becomes one facet.
-pub fn load_obj(path: &Path) -> Result<Mesh, ObjError> {
+pub fn load_obj(path: &Path) -> Result<Mesh, MeshFileError> {
     let name = path.display().to_string();
     let text = crate::input::read_text(path, crate::input::MAX_MESH_BYTES, "mesh file").map_err(
-        |source| ObjError::Io {
+        |source| MeshFileError::Io {
             path: name.clone(),
             source,
         },
@@ -47,9 +19,9 @@ pub fn load_obj(path: &Path) -> Result<Mesh, ObjError> {
 }
 
 /// Parses OBJ text; `name` is used in error messages.
-pub fn parse_obj(text: &str, name: &str) -> Result<Mesh, ObjError> {
+pub fn parse_obj(text: &str, name: &str) -> Result<Mesh, MeshFileError> {
     let mut mesh = Mesh::default();
-    let err = |line: usize, what: String| ObjError::Syntax {
+    let err = |line: usize, what: String| MeshFileError::Syntax {
         path: name.to_string(),
         line,
         what,
@@ -97,7 +69,10 @@ pub fn parse_obj(text: &str, name: &str) -> Result<Mesh, ObjError> {
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(ObjError::Empty(name.to_string()));
+        return Err(MeshFileError::Shape {
+            path: name.to_string(),
+            what: "the file has no faces",
+        });
     }
     Ok(mesh)
 }
