@@ -75,6 +75,25 @@ fn bvh(c: &mut Criterion) {
     );
 }
 
+/// Benchmarks rendering frame 0 of `s` under `label`.
+fn bench_frame(
+    g: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    label: &str,
+    s: &mut Scene,
+) {
+    g.bench_function(label, |b| {
+        b.iter(|| {
+            black_box(
+                render_one(s, 0, gemfire::render::Hooks::none())
+                    .unwrap()
+                    .1
+                    .counters
+                    .rays,
+            )
+        })
+    });
+}
+
 fn frames(c: &mut Criterion) {
     let mut g = c.benchmark_group("turntable frame 160x90");
     g.sample_size(10);
@@ -84,17 +103,7 @@ fn frames(c: &mut Criterion) {
         ("N=27", Some(27)),
     ] {
         let mut s = turntable(n);
-        g.bench_function(label, |b| {
-            b.iter(|| {
-                black_box(
-                    render_one(&mut s, 0, gemfire::render::Hooks::none())
-                        .unwrap()
-                        .1
-                        .counters
-                        .rays,
-                )
-            })
-        });
+        bench_frame(&mut g, label, &mut s);
     }
     g.finish();
 }
@@ -143,17 +152,7 @@ fn efficiency(c: &mut Criterion) {
              efficiency 1/(s·var) {:.4e}",
             1.0 / (secs * var)
         );
-        g.bench_function(label, |b| {
-            b.iter(|| {
-                black_box(
-                    render_one(&mut s, 0, gemfire::render::Hooks::none())
-                        .unwrap()
-                        .1
-                        .counters
-                        .rays,
-                )
-            })
-        });
+        bench_frame(&mut g, label, &mut s);
     }
     g.finish();
 }
