@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use glam::{Vec3, Vec3A, Vec4};
 use hecs::World;
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray, RayHit};
@@ -431,6 +432,32 @@ impl Hull {
         self.by_index[j as usize].0
     }
 
+    /// The fast path of [`Hull::exit_near`] for four rays at once against one facet `j`:
+    /// a bit per lane that surely leaves through `j` (`j` faces the ray and the exit point
+    /// is behind every neighbouring plane by the margin), and the distances to `j`'s plane.
+    /// The arithmetic is `exit_near`'s, operation for operation, so an accepted lane gets
+    /// the very distance `exit_near` would return; a lane not accepted needs `exit_near`.
+    pub fn leaves_by4(&self, o: [Vec4; 3], d: [Vec4; 3], j: u32) -> (u32, Vec4) {
+        let (n, pd) = self.by_index[j as usize];
+        let den = Vec4::splat(n.x) * d[0] + Vec4::splat(n.y) * d[1] + Vec4::splat(n.z) * d[2];
+        let num = Vec4::splat(pd)
+            - (Vec4::splat(n.x) * o[0] + Vec4::splat(n.y) * o[1] + Vec4::splat(n.z) * o[2]);
+        let t = num / den;
+        let (px, py, pz) = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]);
+        let near = Vec4::splat(-self.margin);
+        let mut bad = den.cmple(Vec4::ZERO).bitmask();
+        let range = self.nbr4_start[j as usize] as usize..self.nbr4_start[j as usize + 1] as usize;
+        for c in &self.nbr4[range] {
+            let [cx, cy, cz, cd] = c.map(|v| v.to_array());
+            for (((&kx, &ky), &kz), &kd) in cx.iter().zip(&cy).zip(&cz).zip(&cd) {
+                let s = Vec4::splat(kx) * px + Vec4::splat(ky) * py + Vec4::splat(kz) * pz
+                    - Vec4::splat(kd);
+                bad |= s.cmpgt(near).bitmask();
+            }
+        }
+        (!bad & 0xF, t)
+    }
+
     /// [`Hull::exit_index`] starting from a guess: the facet a neighbouring lane of the
     /// same bundle left through, which is almost always this lane's too.
     ///
@@ -536,6 +563,11 @@ struct Without {
     bvh: Bvh2,
     tris: Vec<RtTriangle>,
     prims: Vec<Prim>,
+    /// The box around them all (the root node's).
+    bounds: Aabb,
+    /// Whether every triangle left is an emitter's: a ray leaving the object then only
+    /// meets a light or the sky, and spawns nothing.
+    emitters_only: bool,
 }
 
 /// At most this many convex objects get a [`Without`] BVH each.
@@ -569,6 +601,10 @@ impl FrameScene {
             return Some((t, p.normal, p.surface));
         };
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        // Most rays leaving a stone miss everything else: one box test, not a traversal.
+        if w.bounds.intersect_ray(&ray) == f32::INFINITY {
+            return None;
+        }
         let mut hit = RayHit::none();
         let tris = &w.tris;
         if w.bvh
@@ -579,6 +615,14 @@ impl FrameScene {
         } else {
             None
         }
+    }
+
+    /// Whether a ray that has just refracted out of convex object `left` ends at its next
+    /// hit: it can meet only emitters or leave the scene, so it spawns no rays and draws
+    /// no samples, and it may be traced at once rather than queued.
+    #[inline]
+    pub fn leaving_ends(&self, left: u32) -> bool {
+        matches!(self.without.get(left as usize), Some(Some(w)) if w.emitters_only)
     }
 
     /// Whether anything lies between `o` and `o + d · tmax`.
@@ -821,7 +865,15 @@ pub fn extract_cancellable(
             }
             let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
             let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
+            let emitters_only = keep.iter().all(|&i| {
+                matches!(
+                    surfaces[prims_in[i].surface as usize],
+                    Surface::Emitter { .. }
+                )
+            });
             without[x as usize] = Some(Without {
+                emitters_only,
+                bounds: b.nodes[0].aabb,
                 tris: b
                     .primitive_indices
                     .iter()

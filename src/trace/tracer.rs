@@ -42,7 +42,7 @@ use std::f32::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use crate::output::stats::Counters;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
@@ -52,7 +52,7 @@ use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
 use crate::spectral::spectrum::Smooth;
 use crate::trace::caustics::{mean_visible, PhotonMap};
 use crate::trace::environment::{basis, Environment};
-use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Surface, STRATA_NM};
+use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Hull, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its spectral throughput.
@@ -115,6 +115,22 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
     Some((t, prim.normal, prim.surface))
 }
 
+/// Directions are binned `GUESS_BINS` × `GUESS_BINS` (octahedral map) for the exit guess
+/// of a bundle's first lane.
+const GUESS_BINS: usize = 32;
+
+/// The bin of unit direction `d` on an octahedral map of `GUESS_BINS`² cells.
+#[inline]
+fn direction_bin(d: Vec3) -> usize {
+    let a = d.x.abs() + d.y.abs() + d.z.abs();
+    let (mut u, mut v) = (d.x / a, d.y / a);
+    if d.z < 0.0 {
+        (u, v) = ((1.0 - v.abs()).copysign(u), (1.0 - u.abs()).copysign(v));
+    }
+    let cell = |x: f32| (((x + 1.0) * 0.5 * GUESS_BINS as f32) as usize).min(GUESS_BINS - 1);
+    cell(u) * GUESS_BINS + cell(v)
+}
+
 /// Per-thread ray stacks, reused across samples.
 #[derive(Default)]
 pub struct Scratch {
@@ -130,10 +146,11 @@ pub struct Scratch {
     /// Exit distances and facets of one bundle step.
     exit_t: Vec<f32>,
     exit_facet: Vec<u32>,
-    /// Per facet of the hull `next_of_hull`, the facet a bundle's first lane last left
-    /// through after reflecting off it (the last slot: after entering): the guess for the
-    /// next first lane. Only a starting point for [`Hull::exit_near`], whose answer does not
-    /// depend on it, so this per-thread memory cannot change a pixel.
+    /// Per facet of the hull `next_of_hull` (and a last slot for entering) and per
+    /// direction bin ([`direction_bin`]), the facet a lane that had reflected off that facet
+    /// in about that direction last left by: the guess for the next such lane. Only a
+    /// starting point for [`Hull::exit_near`], whose answer does not depend on it, so this
+    /// per-thread memory cannot change a pixel.
     ///
     /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
     next_facet: Vec<u32>,
@@ -186,7 +203,13 @@ struct Lanes {
     ior: Vec<f32>,
     /// The lane's position in its split (the order the per-ray path pushed them).
     id: Vec<u32>,
+    /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
+    /// direction, what its exit guess is learned from.
+    facet: Vec<u32>,
 }
+
+/// `Lanes::facet` of a lane that has just entered its stone.
+const ENTERED: u32 = u32::MAX;
 
 impl Lanes {
     fn len(&self) -> usize {
@@ -205,6 +228,7 @@ impl Lanes {
         self.weight.truncate(n);
         self.ior.truncate(n);
         self.id.truncate(n);
+        self.facet.truncate(n);
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -220,10 +244,24 @@ impl Lanes {
         self.weight.push(weight);
         self.ior.push(ior);
         self.id.push(id);
+        self.facet.push(ENTERED);
+    }
+
+    /// Origins and directions of the `g ≤ 4` lanes from `k`, as x, y and z vectors (the last
+    /// lane repeated to fill four); the origin is `shared` when the lanes still share it.
+    #[inline]
+    fn load4(&self, k: usize, g: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
+        let at = |v: &[f32]| Vec4::from_array(std::array::from_fn(|q| v[k + q.min(g - 1)]));
+        let o = match shared {
+            Some(o) => [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            None => [at(&self.ox), at(&self.oy), at(&self.oz)],
+        };
+        (o, [at(&self.dx), at(&self.dy), at(&self.dz)])
     }
 
     /// Moves lane `from` to `to` (`to ≤ from`): compaction in place, order kept.
-    fn keep(&mut self, from: usize, to: usize, o: Vec3, d: Vec3, weight: f32) {
+    #[allow(clippy::too_many_arguments)]
+    fn keep(&mut self, from: usize, to: usize, o: Vec3, d: Vec3, weight: f32, facet: u32) {
         self.ox[to] = o.x;
         self.oy[to] = o.y;
         self.oz[to] = o.z;
@@ -235,7 +273,24 @@ impl Lanes {
         self.weight[to] = weight;
         self.ior[to] = self.ior[from];
         self.id[to] = self.id[from];
+        self.facet[to] = facet;
     }
+}
+
+/// What every lane of one bundle step shares.
+struct Step<'h> {
+    /// The stone.
+    inside: u32,
+    /// First lane in `Scratch::lanes`.
+    start: usize,
+    hull: &'h Hull,
+    absorption: Option<&'h Smooth>,
+    /// The origin of every lane, on the first step.
+    shared: Option<Vec3>,
+    /// Depth of every lane.
+    depth: u32,
+    /// Whether rays leaving the stone can only meet lights or the sky.
+    ends: bool,
 }
 
 /// The result of one camera sample.
@@ -654,14 +709,14 @@ impl<'a> Tracer<'a> {
             unreachable!("bundles are made only inside convex dielectrics");
         };
         let start = b.start;
+        let ends = s.leaving_ends(b.inside);
         let planes = hull.planes();
-        if w.scratch.next_of_hull != b.inside || w.scratch.next_facet.len() != planes + 1 {
+        let slots = (planes + 1) * GUESS_BINS * GUESS_BINS;
+        if w.scratch.next_of_hull != b.inside || w.scratch.next_facet.len() != slots {
             w.scratch.next_of_hull = b.inside;
             w.scratch.next_facet.clear();
-            w.scratch.next_facet.resize(planes + 1, 0);
+            w.scratch.next_facet.resize(slots, 0);
         }
-        // The facet the first lane arrives from (`planes`: the split's entry).
-        let mut from = planes;
         let mut shared = Some(b.origin);
         let mut depth = b.depth;
         w.scratch.escaped.clear();
@@ -677,118 +732,76 @@ impl<'a> Tracer<'a> {
             sc.exit_t.resize(n, 0.0);
             sc.exit_facet.resize(n, 0);
             let l = &sc.lanes;
-            // Each lane starts from the facet of the lane before it, which the neighbouring
-            // wavelength almost always shares; the first from where the last bundle's first
-            // lane went after the same facet.
-            let mut guess = None;
-            let first_guess = sc.next_facet[from];
-            for i in 0..n {
-                let k = start + i;
+            // The first lane alone, from the facet that rays leaving the facet it reflected
+            // off in about its direction last left by; then four lanes at a time against the
+            // facet of the lane before them, which the neighbouring wavelengths almost
+            // always share. A lane that facet does not take is guessed as the first was.
+            let lane = |k: usize| {
                 let o = shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k]));
-                let d = Vec3::new(l.dx[k], l.dy[k], l.dz[k]);
-                let hit = hull.exit_near(o, d, guess.unwrap_or(first_guess));
-                if i == 0 {
-                    if let Some((_, j)) = hit {
-                        sc.next_facet[from] = j;
-                    }
-                }
-                (sc.exit_t[i], sc.exit_facet[i]) = match hit {
+                (o, Vec3::new(l.dx[k], l.dy[k], l.dz[k]))
+            };
+            let next = &mut sc.next_facet;
+            let mut learned = |k: usize, o: Vec3, d: Vec3| {
+                let from = match l.facet[k] {
+                    ENTERED => planes,
+                    f => f as usize,
+                };
+                let slot = from * GUESS_BINS * GUESS_BINS + direction_bin(d);
+                let hit = hull.exit_near(o, d, next[slot]);
+                match hit {
                     Some((t, j)) => {
-                        guess = Some(j);
+                        next[slot] = j;
                         (t, j)
                     }
                     None => (f32::INFINITY, 0),
-                };
-            }
-            let mut kept = start;
-            let mut first_from = None;
-            for i in 0..n {
-                let k = start + i;
-                let l = &w.scratch.lanes;
-                let r = MonoRay {
-                    o: shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k])),
-                    d: Vec3::new(l.dx[k], l.dy[k], l.dz[k]),
-                    depth,
-                    inside: b.inside,
-                    lambda: l.lambda[k],
-                    kind: l.kind[k],
-                    throughput: l.weight[k],
-                    left: OUTSIDE,
-                };
-                let (ior, id) = (l.ior[k], l.id[k]);
-                let t = w.scratch.exit_t[i];
-                if !t.is_finite() {
-                    self.mono_escape(&r, w);
-                    continue;
                 }
-                let normal = hull.plane(w.scratch.exit_facet[i]);
-                let p = r.o + t * r.d;
-                let entering = r.d.dot(normal) < 0.0;
-                let ns = if entering { normal } else { -normal };
-                let media = Media::at(b.inside, true, entering);
-                let refl = Bounce {
-                    inside: media.reflected,
-                    p,
-                    ns,
-                    d: reflect(r.d, ns),
-                    depth: r.depth,
-                };
-                let mut weight = r.throughput;
-                if !entering {
-                    if let Some(a) = absorption {
-                        weight *= (-a.eval(r.lambda) * t).exp();
-                    }
-                }
-                let eta = if entering { 1.0 / ior } else { ior };
-                // The children, reflection first as `mono_ray` queues them.
-                let mut children = [(refl, weight), (refl, 0.0)];
-                let count = match refract(r.d, ns, eta) {
-                    None => {
-                        w.n.tir += 1;
-                        1
-                    }
-                    Some((dt, _)) => {
-                        let f = fresnel_dielectric(-r.d.dot(ns), eta);
-                        children[0].1 = weight * f;
-                        children[1] = (
-                            Bounce {
-                                d: dt,
-                                inside: media.refracted,
-                                ..refl
-                            },
-                            weight * (1.0 - f),
-                        );
-                        2
-                    }
-                };
-                for &(c, cw) in &children[..count] {
-                    if !self.admit(w, c.depth, cw) {
-                        continue;
-                    }
-                    if c.inside == b.inside {
-                        // Stays in the stone: at most one child per lane, so `kept ≤ k`.
-                        w.scratch.lanes.keep(k, kept, c.origin(), c.d, cw);
-                        kept += 1;
-                        first_from.get_or_insert(w.scratch.exit_facet[i] as usize);
+            };
+            let (o, d) = lane(start);
+            (sc.exit_t[0], sc.exit_facet[0]) = learned(start, o, d);
+            let mut guess = sc.exit_facet[0];
+            for i in (1..n).step_by(4) {
+                let g = (n - i).min(4);
+                let (o4, d4) = l.load4(start + i, g, shared);
+                let tried = guess;
+                let (sure, t4) = hull.leaves_by4(o4, d4, tried);
+                for (q, t) in t4.to_array().into_iter().enumerate().take(g) {
+                    let hit = if sure & (1 << q) != 0 {
+                        (t.max(0.0), tried)
                     } else {
-                        w.scratch.escaped.push((
-                            id,
-                            depth,
-                            MonoRay {
-                                o: c.origin(),
-                                d: c.d,
-                                inside: c.inside,
-                                depth: depth + 1,
-                                throughput: cw,
-                                left: b.inside,
-                                ..r
-                            },
-                        ));
+                        let (o, d) = lane(start + i + q);
+                        learned(start + i + q, o, d)
+                    };
+                    (sc.exit_t[i + q], sc.exit_facet[i + q]) = hit;
+                    if hit.0.is_finite() {
+                        guess = hit.1;
+                    }
+                }
+            }
+            let st = Step {
+                inside: b.inside,
+                start,
+                hull,
+                absorption: absorption.as_deref(),
+                shared,
+                depth,
+                ends,
+            };
+            let mut kept = start;
+            for i in (0..n).step_by(4) {
+                let g = (n - i).min(4);
+                let sc = &*w.scratch;
+                let j = sc.exit_facet[i];
+                let together = st.absorption.is_none()
+                    && (i..i + g).all(|m| sc.exit_facet[m] == j && sc.exit_t[m].is_finite());
+                if together {
+                    self.bundle_lanes4(&st, i, g, &mut kept, w);
+                } else {
+                    for m in i..i + g {
+                        self.bundle_lane(&st, m, &mut kept, w);
                     }
                 }
             }
             w.scratch.lanes.truncate(kept);
-            from = first_from.unwrap_or(planes);
             shared = None;
             depth += 1;
         }
@@ -823,6 +836,203 @@ impl<'a> Tracer<'a> {
         sc.mono
             .extend(sc.slot.iter().map(|&i| sc.escaped[i as usize].2));
         sc.escaped.clear();
+    }
+
+    /// One lane's step of a bundle: what [`Tracer::mono_ray`] does for a ray inside a
+    /// convex stone, from the exit found for lane `i`. The reflection stays in the bundle
+    /// (compacted to `kept`), the refraction leaves it.
+    fn bundle_lane(&self, st: &Step, i: usize, kept: &mut usize, w: &mut Walk) {
+        let k = st.start + i;
+        let l = &w.scratch.lanes;
+        let r = MonoRay {
+            o: st
+                .shared
+                .unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k])),
+            d: Vec3::new(l.dx[k], l.dy[k], l.dz[k]),
+            depth: st.depth,
+            inside: st.inside,
+            lambda: l.lambda[k],
+            kind: l.kind[k],
+            throughput: l.weight[k],
+            left: OUTSIDE,
+        };
+        let (ior, id) = (l.ior[k], l.id[k]);
+        let t = w.scratch.exit_t[i];
+        if !t.is_finite() {
+            self.mono_escape(&r, w);
+            return;
+        }
+        let normal = st.hull.plane(w.scratch.exit_facet[i]);
+        let p = r.o + t * r.d;
+        let entering = r.d.dot(normal) < 0.0;
+        let ns = if entering { normal } else { -normal };
+        let media = Media::at(st.inside, true, entering);
+        let refl = Bounce {
+            inside: media.reflected,
+            p,
+            ns,
+            d: reflect(r.d, ns),
+            depth: r.depth,
+        };
+        let mut weight = r.throughput;
+        if !entering {
+            if let Some(a) = st.absorption {
+                weight *= (-a.eval(r.lambda) * t).exp();
+            }
+        }
+        let eta = if entering { 1.0 / ior } else { ior };
+        // The children, reflection first as `mono_ray` queues them.
+        let mut children = [(refl, weight), (refl, 0.0)];
+        let count = match refract(r.d, ns, eta) {
+            None => {
+                w.n.tir += 1;
+                1
+            }
+            Some((dt, _)) => {
+                let f = fresnel_dielectric(-r.d.dot(ns), eta);
+                children[0].1 = weight * f;
+                children[1] = (
+                    Bounce {
+                        d: dt,
+                        inside: media.refracted,
+                        ..refl
+                    },
+                    weight * (1.0 - f),
+                );
+                2
+            }
+        };
+        for &(c, cw) in &children[..count] {
+            if !self.admit(w, c.depth, cw) {
+                continue;
+            }
+            if c.inside == st.inside {
+                // Stays in the stone: at most one child per lane, so `kept ≤ k`.
+                let facet = w.scratch.exit_facet[i];
+                w.scratch.lanes.keep(k, *kept, c.origin(), c.d, cw, facet);
+                *kept += 1;
+            } else {
+                let out = MonoRay {
+                    o: c.origin(),
+                    d: c.d,
+                    inside: c.inside,
+                    depth: st.depth + 1,
+                    throughput: cw,
+                    left: st.inside,
+                    ..r
+                };
+                self.leave_bundle(st, id, out, w);
+            }
+        }
+    }
+
+    /// [`Tracer::bundle_lane`] for `g ≤ 4` lanes from `i` that leave by the same facet, with
+    /// finite distances, in a stone without absorption: the geometry, Snell and Fresnel four
+    /// lanes at a time, with the scalar path's arithmetic operation for operation (so the
+    /// same bits), then the children queued lane by lane in order.
+    fn bundle_lanes4(&self, st: &Step, i: usize, g: usize, kept: &mut usize, w: &mut Walk) {
+        let k0 = st.start + i;
+        let sc = &*w.scratch;
+        let l = &sc.lanes;
+        let j = sc.exit_facet[i];
+        let ([ox, oy, oz], [dx, dy, dz]) = l.load4(k0, g, st.shared);
+        let at = |v: &[f32], base: usize| {
+            Vec4::from_array(std::array::from_fn(|q| v[base + q.min(g - 1)]))
+        };
+        let t = at(&sc.exit_t, i);
+        let normal = st.hull.plane(j);
+        let dn = dx * normal.x + dy * normal.y + dz * normal.z;
+        if dn.cmplt(Vec4::ZERO).any() {
+            // Entering from inside (not met in a convex stone): the scalar path decides.
+            for m in i..i + g {
+                self.bundle_lane(st, m, kept, w);
+            }
+            return;
+        }
+        // Leaving: the normal on the ray's side is the inward one.
+        let ns = -normal;
+        let (nx, ny, nz) = (Vec4::splat(ns.x), Vec4::splat(ns.y), Vec4::splat(ns.z));
+        let (px, py, pz) = (ox + t * dx, oy + t * dy, oz + t * dz);
+        // reflect(d, ns)
+        let dd = dx * nx + dy * ny + dz * nz;
+        let two_dd = Vec4::splat(2.0) * dd;
+        let (rx, ry, rz) = (dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz);
+        let weight = at(&l.weight, k0);
+        let eta = at(&l.ior, k0);
+        let one = Vec4::ONE;
+        // refract(d, ns, eta)
+        let cos_i = -dd;
+        let sin2_t = eta * eta * (one - cos_i * cos_i).max(Vec4::ZERO);
+        let tir_mask = sin2_t.cmpge(one);
+        let tir = tir_mask.bitmask();
+        let cos_t = (one - sin2_t).sqrt();
+        let kk = eta * cos_i - cos_t;
+        let (tx, ty, tz) = (eta * dx + kk * nx, eta * dy + kk * ny, eta * dz + kk * nz);
+        // fresnel_dielectric(cos_i, eta)
+        let c = cos_i.clamp(Vec4::ZERO, one);
+        let s2 = eta * eta * (one - c * c);
+        let ct = (one - s2).sqrt();
+        let rs = (eta * c - ct) / (eta * c + ct);
+        let rp = (c - eta * ct) / (c + eta * ct);
+        let f = Vec4::select(s2.cmpge(one), one, Vec4::splat(0.5) * (rs * rs + rp * rp));
+        // Bounce::origin for both children.
+        let eps = Vec4::splat(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
+        let side = |ddot: Vec4| {
+            let up = ddot.cmpgt(Vec4::ZERO);
+            (
+                Vec4::select(up, nx, -nx) * eps,
+                Vec4::select(up, ny, -ny) * eps,
+                Vec4::select(up, nz, -nz) * eps,
+            )
+        };
+        let (ex, ey, ez) = side(rx * nx + ry * ny + rz * nz);
+        let refl_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
+        let refl_d = [rx, ry, rz].map(|v| v.to_array());
+        let (ex, ey, ez) = side(tx * nx + ty * ny + tz * nz);
+        let refr_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
+        let refr_d = [tx, ty, tz].map(|v| v.to_array());
+        let refl_w = Vec4::select(tir_mask, weight, weight * f).to_array();
+        let refr_w = (weight * (one - f)).to_array();
+        for q in 0..g {
+            let k = k0 + q;
+            let l = &w.scratch.lanes;
+            let (lambda, kind, id) = (l.lambda[k], l.kind[k], l.id[k]);
+            let lane = |v: &[[f32; 4]; 3]| Vec3::new(v[0][q], v[1][q], v[2][q]);
+            let passes = tir & (1 << q) == 0;
+            if !passes {
+                w.n.tir += 1;
+            }
+            if self.admit(w, st.depth, refl_w[q]) {
+                w.scratch
+                    .lanes
+                    .keep(k, *kept, lane(&refl_o), lane(&refl_d), refl_w[q], j);
+                *kept += 1;
+            }
+            if passes && self.admit(w, st.depth, refr_w[q]) {
+                let out = MonoRay {
+                    o: lane(&refr_o),
+                    d: lane(&refr_d),
+                    depth: st.depth + 1,
+                    inside: OUTSIDE,
+                    lambda,
+                    kind,
+                    throughput: refr_w[q],
+                    left: st.inside,
+                };
+                self.leave_bundle(st, id, out, w);
+            }
+        }
+    }
+
+    /// A ray refracted out of a bundle's stone: traced at once when only lights and sky lie
+    /// beyond, else kept to be queued in the per-ray order.
+    fn leave_bundle(&self, st: &Step, id: u32, out: MonoRay, w: &mut Walk) {
+        if st.ends {
+            // Nothing it meets spawns a ray or draws a sample: nothing to order.
+            self.mono_ray(out, w);
+        } else {
+            w.scratch.escaped.push((id, st.depth, out));
+        }
     }
 
     /// Whether a ray of a hit at `depth` with `weight` is traced: the cut-offs of
