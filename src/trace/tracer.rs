@@ -117,7 +117,7 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
 
 /// Directions are binned `GUESS_BINS` × `GUESS_BINS` (octahedral map) for the exit guess
 /// of a bundle's first lane.
-const GUESS_BINS: usize = 32;
+const GUESS_BINS: usize = 8;
 
 /// The bin of unit direction `d` on an octahedral map of `GUESS_BINS`² cells.
 #[inline]
@@ -187,93 +187,101 @@ struct Bundle {
     mono_len: usize,
 }
 
-/// Lanes in structure-of-arrays form.
-#[derive(Default)]
-struct Lanes {
-    ox: Vec<f32>,
-    oy: Vec<f32>,
-    oz: Vec<f32>,
-    dx: Vec<f32>,
-    dy: Vec<f32>,
-    dz: Vec<f32>,
-    lambda: Vec<f32>,
-    kind: Vec<Mono>,
-    weight: Vec<f32>,
-    /// n(λ) of the stone, computed once at the split.
-    ior: Vec<f32>,
-    /// The lane's position in its split (the order the per-ray path pushed them).
-    id: Vec<u32>,
+/// One lane of a bundle: what changes from step to step.
+#[derive(Clone, Copy)]
+struct Lane {
+    o: Vec3,
+    d: Vec3,
+    weight: f32,
+    /// The lane's position in its split (the order the per-ray path pushed them), and the
+    /// index of its [`LaneConst`] from the bundle's first lane.
+    id: u32,
     /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
     /// direction, what its exit guess is learned from.
-    facet: Vec<u32>,
+    facet: u32,
 }
 
-/// `Lanes::facet` of a lane that has just entered its stone.
+/// One lane of a bundle: what it keeps from its split.
+#[derive(Clone, Copy)]
+struct LaneConst {
+    lambda: f32,
+    kind: Mono,
+    /// n(λ) of the stone, computed once at the split.
+    ior: f32,
+}
+
+/// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
+/// as they die; their constants stay where the split put them (`consts[start + id]`).
+#[derive(Default)]
+struct Lanes {
+    lane: Vec<Lane>,
+    consts: Vec<LaneConst>,
+}
+
+/// One field of four lanes as a vector.
+#[inline(always)]
+fn gather(l: [&Lane; 4], f: impl Fn(&Lane) -> f32) -> Vec4 {
+    Vec4::new(f(l[0]), f(l[1]), f(l[2]), f(l[3]))
+}
+
+/// `Lane::facet` of a lane that has just entered its stone.
 const ENTERED: u32 = u32::MAX;
 
 impl Lanes {
     fn len(&self) -> usize {
-        self.dx.len()
+        self.lane.len()
     }
 
     fn truncate(&mut self, n: usize) {
-        self.ox.truncate(n);
-        self.oy.truncate(n);
-        self.oz.truncate(n);
-        self.dx.truncate(n);
-        self.dy.truncate(n);
-        self.dz.truncate(n);
-        self.lambda.truncate(n);
-        self.kind.truncate(n);
-        self.weight.truncate(n);
-        self.ior.truncate(n);
-        self.id.truncate(n);
-        self.facet.truncate(n);
+        self.lane.truncate(n);
+        self.consts.truncate(n);
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn push(&mut self, o: Vec3, d: Vec3, lambda: f32, kind: Mono, weight: f32, ior: f32, id: u32) {
-        self.ox.push(o.x);
-        self.oy.push(o.y);
-        self.oz.push(o.z);
-        self.dx.push(d.x);
-        self.dy.push(d.y);
-        self.dz.push(d.z);
-        self.lambda.push(lambda);
-        self.kind.push(kind);
-        self.weight.push(weight);
-        self.ior.push(ior);
-        self.id.push(id);
-        self.facet.push(ENTERED);
+    fn push(&mut self, o: Vec3, d: Vec3, c: LaneConst, weight: f32, id: u32) {
+        self.lane.push(Lane {
+            o,
+            d,
+            weight,
+            id,
+            facet: ENTERED,
+        });
+        self.consts.push(c);
     }
 
     /// Origins and directions of the `g ≤ 4` lanes from `k`, as x, y and z vectors (the last
     /// lane repeated to fill four); the origin is `shared` when the lanes still share it.
     #[inline]
     fn load4(&self, k: usize, g: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
-        let at = |v: &[f32]| Vec4::from_array(std::array::from_fn(|q| v[k + q.min(g - 1)]));
+        let l = &self.lane[k..k + g];
+        let four = [&l[0], &l[1.min(g - 1)], &l[2.min(g - 1)], &l[g - 1]];
         let o = match shared {
             Some(o) => [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
-            None => [at(&self.ox), at(&self.oy), at(&self.oz)],
+            None => [
+                gather(four, |l| l.o.x),
+                gather(four, |l| l.o.y),
+                gather(four, |l| l.o.z),
+            ],
         };
-        (o, [at(&self.dx), at(&self.dy), at(&self.dz)])
+        let d = [
+            gather(four, |l| l.d.x),
+            gather(four, |l| l.d.y),
+            gather(four, |l| l.d.z),
+        ];
+        (o, d)
     }
 
-    /// Moves lane `from` to `to` (`to ≤ from`): compaction in place, order kept.
-    #[allow(clippy::too_many_arguments)]
+    /// Moves lane `from` to `to` (`to ≤ from`) with its new ray: compaction in place,
+    /// order kept.
+    #[inline]
     fn keep(&mut self, from: usize, to: usize, o: Vec3, d: Vec3, weight: f32, facet: u32) {
-        self.ox[to] = o.x;
-        self.oy[to] = o.y;
-        self.oz[to] = o.z;
-        self.dx[to] = d.x;
-        self.dy[to] = d.y;
-        self.dz[to] = d.z;
-        self.lambda[to] = self.lambda[from];
-        self.kind[to] = self.kind[from];
-        self.weight[to] = weight;
-        self.ior[to] = self.ior[from];
-        self.id[to] = self.id[from];
-        self.facet[to] = facet;
+        let id = self.lane[from].id;
+        self.lane[to] = Lane {
+            o,
+            d,
+            weight,
+            id,
+            facet,
+        };
     }
 }
 
@@ -652,9 +660,8 @@ impl<'a> Tracer<'a> {
                 return;
             }
             if bundled {
-                w.scratch
-                    .lanes
-                    .push(origin, dt, lambda, kind, weight, ior, lane_id);
+                let c = LaneConst { lambda, kind, ior };
+                w.scratch.lanes.push(origin, dt, c, weight, lane_id);
                 lane_id += 1;
                 return;
             }
@@ -736,30 +743,27 @@ impl<'a> Tracer<'a> {
             // off in about its direction last left by; then four lanes at a time against the
             // facet of the lane before them, which the neighbouring wavelengths almost
             // always share. A lane that facet does not take is guessed as the first was.
-            let lane = |k: usize| {
-                let o = shared.unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k]));
-                (o, Vec3::new(l.dx[k], l.dy[k], l.dz[k]))
-            };
+            let lane = |k: usize| (shared.unwrap_or(l.lane[k].o), l.lane[k].d);
             let next = &mut sc.next_facet;
-            let mut learned = |k: usize, o: Vec3, d: Vec3| {
-                let from = match l.facet[k] {
+            let slot = |k: usize, d: Vec3| {
+                let from = match l.lane[k].facet {
                     ENTERED => planes,
                     f => f as usize,
                 };
-                let slot = from * GUESS_BINS * GUESS_BINS + direction_bin(d);
-                let hit = hull.exit_near(o, d, next[slot]);
-                match hit {
+                from * GUESS_BINS * GUESS_BINS + direction_bin(d)
+            };
+            let mut guess = next[slot(start, lane(start).1)];
+            let mut learned = |k: usize, o: Vec3, d: Vec3| {
+                let at = slot(k, d);
+                match hull.exit_near(o, d, next[at]) {
                     Some((t, j)) => {
-                        next[slot] = j;
+                        next[at] = j;
                         (t, j)
                     }
                     None => (f32::INFINITY, 0),
                 }
             };
-            let (o, d) = lane(start);
-            (sc.exit_t[0], sc.exit_facet[0]) = learned(start, o, d);
-            let mut guess = sc.exit_facet[0];
-            for i in (1..n).step_by(4) {
+            for i in (0..n).step_by(4) {
                 let g = (n - i).min(4);
                 let (o4, d4) = l.load4(start + i, g, shared);
                 let tried = guess;
@@ -801,7 +805,7 @@ impl<'a> Tracer<'a> {
                     }
                 }
             }
-            w.scratch.lanes.truncate(kept);
+            w.scratch.lanes.lane.truncate(kept);
             shared = None;
             depth += 1;
         }
@@ -844,19 +848,19 @@ impl<'a> Tracer<'a> {
     fn bundle_lane(&self, st: &Step, i: usize, kept: &mut usize, w: &mut Walk) {
         let k = st.start + i;
         let l = &w.scratch.lanes;
+        let lane = l.lane[k];
+        let c = l.consts[st.start + lane.id as usize];
         let r = MonoRay {
-            o: st
-                .shared
-                .unwrap_or_else(|| Vec3::new(l.ox[k], l.oy[k], l.oz[k])),
-            d: Vec3::new(l.dx[k], l.dy[k], l.dz[k]),
+            o: st.shared.unwrap_or(lane.o),
+            d: lane.d,
             depth: st.depth,
             inside: st.inside,
-            lambda: l.lambda[k],
-            kind: l.kind[k],
-            throughput: l.weight[k],
+            lambda: c.lambda,
+            kind: c.kind,
+            throughput: lane.weight,
             left: OUTSIDE,
         };
-        let (ior, id) = (l.ior[k], l.id[k]);
+        let (ior, id) = (c.ior, lane.id);
         let t = w.scratch.exit_t[i];
         if !t.is_finite() {
             self.mono_escape(&r, w);
@@ -957,8 +961,10 @@ impl<'a> Tracer<'a> {
         let dd = dx * nx + dy * ny + dz * nz;
         let two_dd = Vec4::splat(2.0) * dd;
         let (rx, ry, rz) = (dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz);
-        let weight = at(&l.weight, k0);
-        let eta = at(&l.ior, k0);
+        let four = std::array::from_fn(|q| &l.lane[k0 + q.min(g - 1)]);
+        let weight = gather(four, |l| l.weight);
+        let ior = |q: usize| l.consts[st.start + four[q].id as usize].ior;
+        let eta = Vec4::new(ior(0), ior(1), ior(2), ior(3));
         let one = Vec4::ONE;
         // refract(d, ns, eta)
         let cos_i = -dd;
@@ -996,7 +1002,8 @@ impl<'a> Tracer<'a> {
         for q in 0..g {
             let k = k0 + q;
             let l = &w.scratch.lanes;
-            let (lambda, kind, id) = (l.lambda[k], l.kind[k], l.id[k]);
+            let id = l.lane[k].id;
+            let LaneConst { lambda, kind, .. } = l.consts[st.start + id as usize];
             let lane = |v: &[[f32; 4]; 3]| Vec3::new(v[0][q], v[1][q], v[2][q]);
             let passes = tir & (1 << q) == 0;
             if !passes {
