@@ -208,6 +208,12 @@ pub struct Environment {
     col_cdf: Vec<f32>,
     /// Σ Y Ω over the map: the luminance the map sends onto a point from all directions.
     total: f32,
+    /// Per row edge b = 0..=height, cos(π b / height): row j holds the map-frame
+    /// directions with `row_cos[j + 1] < y ≤ row_cos[j]`.
+    row_cos: Vec<f32>,
+    /// Per column edge i = 0..=width, (cos φ_i, sin φ_i) with φ_i = 2π (i / width − ½):
+    /// column i holds the azimuths φ_i ≤ atan2(x, −z) < φ_(i+1).
+    col_edge: Vec<(f32, f32)>,
 }
 
 impl Environment {
@@ -274,6 +280,16 @@ impl Environment {
             .collect();
         row_cdf[height - 1] = 1.0;
         let a = rotation_deg.to_radians();
+        // The edges with the very arithmetic `sample` places directions by.
+        let row_cos = (0..=height)
+            .map(|j| (PI * j as f32 / height as f32).cos())
+            .collect();
+        let col_edge = (0..=width)
+            .map(|i| {
+                let phi = 2.0 * PI * (i as f32 / width as f32 - 0.5);
+                (phi.cos(), phi.sin())
+            })
+            .collect();
         Ok(Environment {
             width,
             height,
@@ -283,6 +299,8 @@ impl Environment {
             row_cdf,
             col_cdf,
             total: total as f32,
+            row_cos,
+            col_edge,
         })
     }
 
@@ -316,16 +334,41 @@ impl Environment {
         )
     }
 
-    /// The texel index a world direction sees (nearest lookup).
+    /// The texel index a world direction sees (nearest lookup): the row and column whose
+    /// edges enclose the direction. A polynomial guess (within 1e-4 rad) is moved across
+    /// edges until the edge tests agree, so the texel is exact without calling `acos` or
+    /// `atan2` (which were a tenth of a bundle-heavy frame's time). Any input gives a
+    /// texel in the map (NaN lands in row or column 0).
     #[inline]
     fn index(&self, d: Vec3) -> usize {
         let l = self.to_map(d);
-        let u = 0.5 + l.x.atan2(-l.z) / (2.0 * PI);
-        let v = l.y.clamp(-1.0, 1.0).acos() / PI;
-        // `as usize` saturates (NaN → 0), so any direction gives a texel in the map.
-        let i = ((u * self.width as f32) as usize).min(self.width - 1);
-        let j = ((v * self.height as f32) as usize).min(self.height - 1);
-        j * self.width + i
+        let (w, h) = (self.width, self.height);
+        let y = l.y.clamp(-1.0, 1.0);
+        // `as usize` saturates (NaN → 0).
+        let mut j = ((acos_approx(y) / PI * h as f32) as usize).min(h - 1);
+        while j > 0 && y > self.row_cos[j] {
+            j -= 1;
+        }
+        while j + 1 < h && y <= self.row_cos[j + 1] {
+            j += 1;
+        }
+        let (x, z) = (-l.z, l.x);
+        let mut i = (((0.5 + atan2_approx(z, x) / (2.0 * PI)) * w as f32) as usize).min(w - 1);
+        // Whether the direction's azimuth is at or past edge k (|angle| < π apart here).
+        let past = |k: usize| {
+            let (c, s) = self.col_edge[k];
+            c * z - s * x >= 0.0
+        };
+        // At a pole every edge passes through the direction: keep the guess.
+        if x != 0.0 || z != 0.0 {
+            while i > 0 && !past(i) {
+                i -= 1;
+            }
+            while i + 1 < w && past(i + 1) {
+                i += 1;
+            }
+        }
+        j * w + i
     }
 
     /// Linear Rec. 709 radiance seen along world direction `d`.
@@ -373,6 +416,42 @@ impl Environment {
         let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
         let l = Vec3::new(sin_t * phi.sin(), cos_t, -sin_t * phi.cos());
         Some((self.to_world(l), rgb, y / self.total))
+    }
+}
+
+/// arccos within 7e-5 rad (Abramowitz and Stegun 4.4.45), for a first guess of a row.
+#[inline]
+fn acos_approx(y: f32) -> f32 {
+    let a = y.abs();
+    let r = (1.0 - a).max(0.0).sqrt()
+        * (1.570_728_8 + a * (-0.212_114_4 + a * (0.074_261 - 0.018_729_3 * a)));
+    if y < 0.0 {
+        PI - r
+    } else {
+        r
+    }
+}
+
+/// atan2(y, x) within 1e-5 rad (Abramowitz and Stegun 4.4.47 with octant reduction), for a
+/// first guess of a column; 0 at the origin.
+#[inline]
+fn atan2_approx(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = (ax.min(ay), ax.max(ay));
+    let t = if hi > 0.0 { lo / hi } else { 0.0 };
+    let s = t * t;
+    let mut r =
+        t * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
+    if ay > ax {
+        r = 0.5 * PI - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
     }
 }
 
@@ -580,6 +659,56 @@ mod tests {
         let want = 4.0 * std::f64::consts::PI - 2.0 * std::f64::consts::PI * (t(9.0) - t(10.0));
         let got = inv_pdf / n as f64;
         assert!((got - want).abs() < 0.01 * want, "{got} vs {want}");
+    }
+
+    #[test]
+    fn the_lookup_is_the_texel_whose_edges_enclose_the_direction() {
+        // Against acos/atan2 in f64: the same texel wherever the direction is clear of an
+        // edge by 1e-5 rad; and always a texel the direction is within 1e-5 rad of.
+        let env = Environment::new(37, 19, &vec![Vec3::ONE; 37 * 19], 1.0, 0.0).unwrap();
+        let (w, h) = (37.0f64, 19.0f64);
+        let mut near_edge = 0;
+        for k in 0..200_000u32 {
+            let u1 = crate::trace::sampler::radical_inverse2(k) as f64;
+            let u2 = (k as f64 * 0.618_033_988_7).fract();
+            let y = 1.0 - 2.0 * u1;
+            let phi = 2.0 * std::f64::consts::PI * u2;
+            let r = (1.0 - y * y).max(0.0).sqrt();
+            let d = Vec3::new((r * phi.sin()) as f32, y as f32, (-r * phi.cos()) as f32);
+            let (dx, dy, dz) = (d.x as f64, d.y as f64, d.z as f64);
+            let v = dy.clamp(-1.0, 1.0).acos() / std::f64::consts::PI * h;
+            let uu = (0.5 + dx.atan2(-dz) / (2.0 * std::f64::consts::PI)) * w;
+            let want = (v.floor().min(h - 1.0) as usize) * 37 + uu.floor().min(w - 1.0) as usize;
+            let got = env.index(d);
+            let clear = |t: f64, n: f64| {
+                (t - t.round()).abs() > 1e-5 * n || t.round() == 0.0 || t.round() == n
+            };
+            if clear(v, h) && clear(uu, w) {
+                assert_eq!(got, want, "direction {d}");
+            } else {
+                near_edge += 1;
+                let (gj, gi) = ((got / 37) as f64, (got % 37) as f64);
+                assert!(
+                    (gj - v.floor()).abs() <= 1.0
+                        && ((gi - uu.floor()).abs() <= 1.0 || (gi - uu.floor()).abs() >= w - 1.0),
+                    "direction {d}"
+                );
+            }
+        }
+        // About 2e-5 (h + w) of the directions fall that close to an edge.
+        assert!(near_edge < 400, "{near_edge}");
+        // Poles, seams and garbage stay in the map.
+        for d in [
+            Vec3::Y,
+            -Vec3::Y,
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::ZERO,
+            Vec3::NAN,
+        ] {
+            assert!(env.index(d) < 37 * 19, "{d}");
+        }
     }
 
     #[test]
