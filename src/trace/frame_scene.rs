@@ -444,18 +444,18 @@ impl Hull {
             - (Vec4::splat(n.x) * o[0] + Vec4::splat(n.y) * o[1] + Vec4::splat(n.z) * o[2]);
         let t = num / den;
         let (px, py, pz) = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]);
-        let near = Vec4::splat(-self.margin);
-        let mut bad = den.cmple(Vec4::ZERO).bitmask();
-        let range = self.nbr4_start[j as usize] as usize..self.nbr4_start[j as usize + 1] as usize;
-        for c in &self.nbr4[range] {
-            let [cx, cy, cz, cd] = c.map(|v| v.to_array());
-            for (((&kx, &ky), &kz), &kd) in cx.iter().zip(&cy).zip(&cz).zip(&cd) {
-                let s = Vec4::splat(kx) * px + Vec4::splat(ky) * py + Vec4::splat(kz) * pz
-                    - Vec4::splat(kd);
-                bad |= s.cmpgt(near).bitmask();
-            }
+        // The largest signed distance to a neighbouring plane, per lane.
+        let mut worst = Vec4::splat(f32::MIN);
+        let range = self.nbr_start[j as usize] as usize..self.nbr_start[j as usize + 1] as usize;
+        for &k in &self.nbr[range] {
+            let (nk, dk) = self.by_index[k as usize];
+            let s = Vec4::splat(nk.x) * px + Vec4::splat(nk.y) * py + Vec4::splat(nk.z) * pz
+                - Vec4::splat(dk);
+            worst = worst.max(s);
         }
-        (!bad & 0xF, t)
+        // A NaN distance (a degenerate lane) is not sure.
+        let sure = den.cmpgt(Vec4::ZERO) & worst.cmple(Vec4::splat(-self.margin));
+        (sure.bitmask(), t)
     }
 
     /// [`Hull::exit_index`] starting from a guess: the facet a neighbouring lane of the

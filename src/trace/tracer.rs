@@ -208,6 +208,21 @@ struct LaneConst {
     kind: Mono,
     /// n(λ) of the stone, computed once at the split.
     ior: f32,
+    /// What the lane sees of the sky per unit throughput, before `cmf`:
+    /// [`Tracer::mono_escape`]'s `seen` for a map without its texel, i.e. the band times the
+    /// three bases at λ (zero for a line), or the background's emission.
+    sky: Sky,
+    /// cmf(λ).
+    cmf: Vec3,
+}
+
+/// A lane's view of the sky, by what the scene has.
+#[derive(Clone, Copy)]
+enum Sky {
+    /// Environment map: the band and B_k(λ), to be weighted by the texel's RGB.
+    Map(f32, Vec3),
+    /// No map: what a line ray sees of a map, or the background's emission.
+    Fixed(f32),
 }
 
 /// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
@@ -660,7 +675,29 @@ impl<'a> Tracer<'a> {
                 return;
             }
             if bundled {
-                let c = LaneConst { lambda, kind, ior };
+                let sky = match (&s.environment, kind) {
+                    (Some(_), Mono::Band(b)) => {
+                        let bases = &basis().spectra;
+                        let at = Vec3::new(
+                            bases[0].eval(lambda),
+                            bases[1].eval(lambda),
+                            bases[2].eval(lambda),
+                        );
+                        Sky::Map(b, at)
+                    }
+                    (Some(_), Mono::Line(_)) => Sky::Fixed(0.0),
+                    (None, _) => Sky::Fixed(match kind {
+                        Mono::Band(b) => b * s.background.smooth.eval(lambda),
+                        Mono::Line(i) => s.background.line(i),
+                    }),
+                };
+                let c = LaneConst {
+                    lambda,
+                    kind,
+                    ior,
+                    sky,
+                    cmf: cmf(lambda),
+                };
                 w.scratch.lanes.push(origin, dt, c, weight, lane_id);
                 lane_id += 1;
                 return;
@@ -1035,8 +1072,25 @@ impl<'a> Tracer<'a> {
     /// beyond, else kept to be queued in the per-ray order.
     fn leave_bundle(&self, st: &Step, id: u32, out: MonoRay, w: &mut Walk) {
         if st.ends {
-            // Nothing it meets spawns a ray or draws a sample: nothing to order.
-            self.mono_ray(out, w);
+            // Nothing it meets spawns a ray or draws a sample: nothing to order. What it
+            // sees of the sky is `mono_escape`'s arithmetic on the lane's constants.
+            w.n.rays += 1;
+            w.n.mono_casts += 1;
+            match self.scene.intersect_leaving(out.left, out.o, out.d) {
+                Some(hit) => self.mono_hit(out, hit, w),
+                None => {
+                    let c = &w.scratch.lanes.consts[st.start + id as usize];
+                    let seen = match (c.sky, &self.scene.environment) {
+                        (Sky::Map(b, at), Some(env)) => {
+                            let t = env.rgb(out.d);
+                            b * (t.x * at.x + t.y * at.y + t.z * at.z)
+                        }
+                        (Sky::Fixed(v), _) => v,
+                        (Sky::Map(..), None) => unreachable!("a map lane in a scene without one"),
+                    };
+                    w.out.xyz += (out.throughput * seen) * c.cmf;
+                }
+            }
         } else {
             w.scratch.escaped.push((id, st.depth, out));
         }
@@ -1130,10 +1184,16 @@ impl<'a> Tracer<'a> {
         } else {
             next_hit(s, r.o, r.d, r.inside)
         };
-        let Some((t, normal, surface)) = hit else {
+        let Some(hit) = hit else {
             self.mono_escape(&r, w);
             return;
         };
+        self.mono_hit(r, hit, w);
+    }
+
+    /// What [`Tracer::mono_ray`] does at its hit (distance, outward normal, surface).
+    fn mono_hit(&self, r: MonoRay, (t, normal, surface): (f32, Vec3, u32), w: &mut Walk) {
+        let s = self.scene;
         let p = r.o + t * r.d;
         let entering = r.d.dot(normal) < 0.0;
         let ns = if entering { normal } else { -normal };
