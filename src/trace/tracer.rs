@@ -831,10 +831,9 @@ impl<'a> Tracer<'a> {
             for i in (0..n).step_by(4) {
                 let g = (n - i).min(4);
                 let sc = &*w.scratch;
-                let j = sc.exit_facet[i];
-                let together = st.absorption.is_none()
-                    && (i..i + g).all(|m| sc.exit_facet[m] == j && sc.exit_t[m].is_finite());
-                if together {
+                let simd =
+                    st.absorption.is_none() && sc.exit_t[i..i + g].iter().all(|t| t.is_finite());
+                if simd {
                     self.bundle_lanes4(&st, i, g, &mut kept, w);
                 } else {
                     for m in i..i + g {
@@ -967,22 +966,27 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    /// [`Tracer::bundle_lane`] for `g ≤ 4` lanes from `i` that leave by the same facet, with
-    /// finite distances, in a stone without absorption: the geometry, Snell and Fresnel four
+    /// [`Tracer::bundle_lane`] for `g ≤ 4` lanes from `i` with finite exit distances in a
+    /// stone without absorption: the geometry, Snell and Fresnel four
     /// lanes at a time, with the scalar path's arithmetic operation for operation (so the
     /// same bits), then the children queued lane by lane in order.
     fn bundle_lanes4(&self, st: &Step, i: usize, g: usize, kept: &mut usize, w: &mut Walk) {
         let k0 = st.start + i;
         let sc = &*w.scratch;
         let l = &sc.lanes;
-        let j = sc.exit_facet[i];
         let ([ox, oy, oz], [dx, dy, dz]) = l.load4(k0, g, st.shared);
         let at = |v: &[f32], base: usize| {
             Vec4::from_array(std::array::from_fn(|q| v[base + q.min(g - 1)]))
         };
         let t = at(&sc.exit_t, i);
-        let normal = st.hull.plane(j);
-        let dn = dx * normal.x + dy * normal.y + dz * normal.z;
+        let facet: [u32; 4] = std::array::from_fn(|q| sc.exit_facet[i + q.min(g - 1)]);
+        let normal = facet.map(|f| st.hull.plane(f));
+        let (mx, my, mz) = (
+            Vec4::from_array(normal.map(|n| n.x)),
+            Vec4::from_array(normal.map(|n| n.y)),
+            Vec4::from_array(normal.map(|n| n.z)),
+        );
+        let dn = dx * mx + dy * my + dz * mz;
         if dn.cmplt(Vec4::ZERO).any() {
             // Entering from inside (not met in a convex stone): the scalar path decides.
             for m in i..i + g {
@@ -991,8 +995,7 @@ impl<'a> Tracer<'a> {
             return;
         }
         // Leaving: the normal on the ray's side is the inward one.
-        let ns = -normal;
-        let (nx, ny, nz) = (Vec4::splat(ns.x), Vec4::splat(ns.y), Vec4::splat(ns.z));
+        let (nx, ny, nz) = (-mx, -my, -mz);
         let (px, py, pz) = (ox + t * dx, oy + t * dy, oz + t * dz);
         // reflect(d, ns)
         let dd = dx * nx + dy * ny + dz * nz;
@@ -1049,7 +1052,7 @@ impl<'a> Tracer<'a> {
             if self.admit(w, st.depth, refl_w[q]) {
                 w.scratch
                     .lanes
-                    .keep(k, *kept, lane(&refl_o), lane(&refl_d), refl_w[q], j);
+                    .keep(k, *kept, lane(&refl_o), lane(&refl_d), refl_w[q], facet[q]);
                 *kept += 1;
             }
             if passes && self.admit(w, st.depth, refr_w[q]) {
