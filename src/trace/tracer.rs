@@ -143,9 +143,6 @@ pub struct Scratch {
     /// The refracted rays that left the stone while a bundle was traced, with their lane
     /// and depth (to queue them in the per-ray order).
     escaped: Vec<(u32, u32, MonoRay)>,
-    /// Exit distances and facets of one bundle step.
-    exit_t: Vec<f32>,
-    exit_facet: Vec<u32>,
     /// Per facet of the hull `next_of_hull` (and a last slot for entering) and per
     /// direction bin ([`direction_bin`]), the facet a lane that had reflected off that facet
     /// in about that direction last left by: the guess for the next such lane. Only a
@@ -772,52 +769,6 @@ impl<'a> Tracer<'a> {
             w.n.rays += n as u64;
             w.n.mono_casts += n as u64;
             w.n.bundle_lanes += n as u64;
-            let sc = &mut *w.scratch;
-            sc.exit_t.resize(n, 0.0);
-            sc.exit_facet.resize(n, 0);
-            let l = &sc.lanes;
-            // The first lane alone, from the facet that rays leaving the facet it reflected
-            // off in about its direction last left by; then four lanes at a time against the
-            // facet of the lane before them, which the neighbouring wavelengths almost
-            // always share. A lane that facet does not take is guessed as the first was.
-            let lane = |k: usize| (shared.unwrap_or(l.lane[k].o), l.lane[k].d);
-            let next = &mut sc.next_facet;
-            let slot = |k: usize, d: Vec3| {
-                let from = match l.lane[k].facet {
-                    ENTERED => planes,
-                    f => f as usize,
-                };
-                from * GUESS_BINS * GUESS_BINS + direction_bin(d)
-            };
-            let mut guess = next[slot(start, lane(start).1)];
-            let mut learned = |k: usize, o: Vec3, d: Vec3| {
-                let at = slot(k, d);
-                match hull.exit_near(o, d, next[at]) {
-                    Some((t, j)) => {
-                        next[at] = j;
-                        (t, j)
-                    }
-                    None => (f32::INFINITY, 0),
-                }
-            };
-            for i in (0..n).step_by(4) {
-                let g = (n - i).min(4);
-                let (o4, d4) = l.load4(start + i, g, shared);
-                let tried = guess;
-                let (sure, t4) = hull.leaves_by4(o4, d4, tried);
-                for (q, t) in t4.to_array().into_iter().enumerate().take(g) {
-                    let hit = if sure & (1 << q) != 0 {
-                        (t.max(0.0), tried)
-                    } else {
-                        let (o, d) = lane(start + i + q);
-                        learned(start + i + q, o, d)
-                    };
-                    (sc.exit_t[i + q], sc.exit_facet[i + q]) = hit;
-                    if hit.0.is_finite() {
-                        guess = hit.1;
-                    }
-                }
-            }
             let st = Step {
                 inside: b.inside,
                 start,
@@ -827,17 +778,55 @@ impl<'a> Tracer<'a> {
                 depth,
                 ends,
             };
+            // Four lanes at a time against the facet of the lane before them, which the
+            // neighbouring wavelengths almost always share (the first group: the facet that
+            // rays leaving the first lane's last facet in about its direction last left
+            // by); a lane that facet does not take searches from that learned guess.
+            let learned_slot = |lane: &Lane| {
+                let from = match lane.facet {
+                    ENTERED => planes,
+                    f => f as usize,
+                };
+                from * GUESS_BINS * GUESS_BINS + direction_bin(lane.d)
+            };
+            let mut guess = w.scratch.next_facet[learned_slot(&w.scratch.lanes.lane[start])];
             let mut kept = start;
             for i in (0..n).step_by(4) {
                 let g = (n - i).min(4);
-                let sc = &*w.scratch;
-                let simd =
-                    st.absorption.is_none() && sc.exit_t[i..i + g].iter().all(|t| t.is_finite());
-                if simd {
-                    self.bundle_lanes4(&st, i, g, &mut kept, w);
+                let k0 = start + i;
+                let sc = &mut *w.scratch;
+                let (o4, d4) = sc.lanes.load4(k0, g, shared);
+                let tried = guess;
+                let (sure, t4) = hull.leaves_by4(o4, d4, tried);
+                let t4 = t4.to_array();
+                let (mut t, mut facet) = ([0.0f32; 4], [0u32; 4]);
+                for q in 0..4 {
+                    if q >= g {
+                        (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
+                        continue;
+                    }
+                    (t[q], facet[q]) = if sure & (1 << q) != 0 {
+                        (t4[q].max(0.0), tried)
+                    } else {
+                        let lane = sc.lanes.lane[k0 + q];
+                        let at = learned_slot(&lane);
+                        match hull.exit_near(shared.unwrap_or(lane.o), lane.d, sc.next_facet[at]) {
+                            Some((t, j)) => {
+                                sc.next_facet[at] = j;
+                                (t, j)
+                            }
+                            None => (f32::INFINITY, 0),
+                        }
+                    };
+                    if t[q].is_finite() {
+                        guess = facet[q];
+                    }
+                }
+                if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
+                    self.bundle_lanes4(&st, k0, g, (o4, d4), (t, facet), &mut kept, w);
                 } else {
-                    for m in i..i + g {
-                        self.bundle_lane(&st, m, &mut kept, w);
+                    for q in 0..g {
+                        self.bundle_lane(&st, k0 + q, (t[q], facet[q]), &mut kept, w);
                     }
                 }
             }
@@ -881,8 +870,14 @@ impl<'a> Tracer<'a> {
     /// One lane's step of a bundle: what [`Tracer::mono_ray`] does for a ray inside a
     /// convex stone, from the exit found for lane `i`. The reflection stays in the bundle
     /// (compacted to `kept`), the refraction leaves it.
-    fn bundle_lane(&self, st: &Step, i: usize, kept: &mut usize, w: &mut Walk) {
-        let k = st.start + i;
+    fn bundle_lane(
+        &self,
+        st: &Step,
+        k: usize,
+        (t, facet): (f32, u32),
+        kept: &mut usize,
+        w: &mut Walk,
+    ) {
         let l = &w.scratch.lanes;
         let lane = l.lane[k];
         let c = l.consts[st.start + lane.id as usize];
@@ -897,12 +892,11 @@ impl<'a> Tracer<'a> {
             left: OUTSIDE,
         };
         let (ior, id) = (c.ior, lane.id);
-        let t = w.scratch.exit_t[i];
         if !t.is_finite() {
             self.mono_escape(&r, w);
             return;
         }
-        let normal = st.hull.plane(w.scratch.exit_facet[i]);
+        let normal = st.hull.plane(facet);
         let p = r.o + t * r.d;
         let entering = r.d.dot(normal) < 0.0;
         let ns = if entering { normal } else { -normal };
@@ -948,7 +942,6 @@ impl<'a> Tracer<'a> {
             }
             if c.inside == st.inside {
                 // Stays in the stone: at most one child per lane, so `kept ≤ k`.
-                let facet = w.scratch.exit_facet[i];
                 w.scratch.lanes.keep(k, *kept, c.origin(), c.d, cw, facet);
                 *kept += 1;
             } else {
@@ -970,16 +963,19 @@ impl<'a> Tracer<'a> {
     /// stone without absorption: the geometry, Snell and Fresnel four
     /// lanes at a time, with the scalar path's arithmetic operation for operation (so the
     /// same bits), then the children queued lane by lane in order.
-    fn bundle_lanes4(&self, st: &Step, i: usize, g: usize, kept: &mut usize, w: &mut Walk) {
-        let k0 = st.start + i;
-        let sc = &*w.scratch;
-        let l = &sc.lanes;
-        let ([ox, oy, oz], [dx, dy, dz]) = l.load4(k0, g, st.shared);
-        let at = |v: &[f32], base: usize| {
-            Vec4::from_array(std::array::from_fn(|q| v[base + q.min(g - 1)]))
-        };
-        let t = at(&sc.exit_t, i);
-        let facet: [u32; 4] = std::array::from_fn(|q| sc.exit_facet[i + q.min(g - 1)]);
+    #[allow(clippy::too_many_arguments)]
+    fn bundle_lanes4(
+        &self,
+        st: &Step,
+        k0: usize,
+        g: usize,
+        ([ox, oy, oz], [dx, dy, dz]): ([Vec4; 3], [Vec4; 3]),
+        (t, facet): ([f32; 4], [u32; 4]),
+        kept: &mut usize,
+        w: &mut Walk,
+    ) {
+        let l = &w.scratch.lanes;
+        let t = Vec4::from_array(t);
         let normal = facet.map(|f| st.hull.plane(f));
         let (mx, my, mz) = (
             Vec4::from_array(normal.map(|n| n.x)),
@@ -989,8 +985,8 @@ impl<'a> Tracer<'a> {
         let dn = dx * mx + dy * my + dz * mz;
         if dn.cmplt(Vec4::ZERO).any() {
             // Entering from inside (not met in a convex stone): the scalar path decides.
-            for m in i..i + g {
-                self.bundle_lane(st, m, kept, w);
+            for q in 0..g {
+                self.bundle_lane(st, k0 + q, (t[q], facet[q]), kept, w);
             }
             return;
         }
