@@ -1033,37 +1033,56 @@ impl<'a> Tracer<'a> {
         let (ex, ey, ez) = side(tx * nx + ty * ny + tz * nz);
         let refr_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
         let refr_d = [tx, ty, tz].map(|v| v.to_array());
-        let refl_w = Vec4::select(tir_mask, weight, weight * f).to_array();
-        let refr_w = (weight * (one - f)).to_array();
-        for q in 0..g {
-            let k = k0 + q;
+        let refl_w4 = Vec4::select(tir_mask, weight, weight * f);
+        let refr_w4 = weight * (one - f);
+        // The cut-offs of `admit` as masks, counted the same way: the reflection of every
+        // lane, the refraction of every lane that is not totally reflected.
+        let lanes = (1u32 << g) - 1;
+        let tir = tir & lanes;
+        let refracts = lanes & !tir;
+        w.n.tir += tir.count_ones() as u64;
+        let (keep, leave) = if st.depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += (lanes.count_ones() + refracts.count_ones()) as u64;
+            (0, 0)
+        } else {
+            let min = Vec4::splat(self.settings.min_throughput);
+            let refl_cut = refl_w4.cmplt(min).bitmask() & lanes;
+            let refr_cut = refr_w4.cmplt(min).bitmask() & refracts;
+            w.n.cut_weight += (refl_cut.count_ones() + refr_cut.count_ones()) as u64;
+            (lanes & !refl_cut, refracts & !refr_cut)
+        };
+        let lane = |v: &[[f32; 4]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
+        let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
+        // Lanes that leave first (their ids and constants are read before any slot is
+        // reused), then the kept ones compacted in order.
+        let mut m = leave;
+        while m != 0 {
+            let q = m.trailing_zeros() as usize;
+            m &= m - 1;
             let l = &w.scratch.lanes;
-            let id = l.lane[k].id;
+            let id = l.lane[k0 + q].id;
             let LaneConst { lambda, kind, .. } = l.consts[st.start + id as usize];
-            let lane = |v: &[[f32; 4]; 3]| Vec3::new(v[0][q], v[1][q], v[2][q]);
-            let passes = tir & (1 << q) == 0;
-            if !passes {
-                w.n.tir += 1;
-            }
-            if self.admit(w, st.depth, refl_w[q]) {
-                w.scratch
-                    .lanes
-                    .keep(k, *kept, lane(&refl_o), lane(&refl_d), refl_w[q], facet[q]);
-                *kept += 1;
-            }
-            if passes && self.admit(w, st.depth, refr_w[q]) {
-                let out = MonoRay {
-                    o: lane(&refr_o),
-                    d: lane(&refr_d),
-                    depth: st.depth + 1,
-                    inside: OUTSIDE,
-                    lambda,
-                    kind,
-                    throughput: refr_w[q],
-                    left: st.inside,
-                };
-                self.leave_bundle(st, id, out, w);
-            }
+            let out = MonoRay {
+                o: lane(&refr_o, q),
+                d: lane(&refr_d, q),
+                depth: st.depth + 1,
+                inside: OUTSIDE,
+                lambda,
+                kind,
+                throughput: refr_w[q],
+                left: st.inside,
+            };
+            self.leave_bundle(st, id, out, w);
+        }
+        let mut m = keep;
+        while m != 0 {
+            let q = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (o, d) = (lane(&refl_o, q), lane(&refl_d, q));
+            w.scratch
+                .lanes
+                .keep(k0 + q, *kept, o, d, refl_w[q], facet[q]);
+            *kept += 1;
         }
     }
 
