@@ -202,3 +202,29 @@ fn cli_no_dispersion_profile_and_stats_keys() {
     );
     assert!(!pdir.exists());
 }
+
+/// A white ray keeps a grey throughput until something spectral scales it. The same
+/// constant-index brilliant with an absorption of zero (which makes every throughput inside
+/// it spectral, with factors of exactly 1) must render the same within float rounding:
+/// the grey path's emitter, sky and Fresnel arithmetic against the spectral path's.
+#[test]
+fn grey_white_rays_match_spectral_ones() {
+    let base = r#"(name: "g", output: (resolution: (40, 30)),
+        tracer: (spp: 2, wavelengths: 9, max_depth: 12, min_throughput: 0.002, shadow_samples: 2),
+        camera: (position: (0.0, 2.6, 1.75), target: (0.0, -0.05, 0.0), fov_deg: 22.0),
+        environment: Builtin(name: "studio", strength: 0.6),
+        lights: [(shape: Rect(width: 0.25, height: 0.25), emission: (spectrum: D65, strength: Radiance(60.0)),
+                  transform: (translation: (0.621, 1.7, 2.318)), target: (0.0, 0.0, 0.0))],
+        gems: [(shape: Brilliant(), material: Dielectric(index: Constant(2.4173)ABSORB))])"#;
+    let mut grey = util::scene(&base.replace("ABSORB", ""));
+    let mut spectral = util::scene(&base.replace("ABSORB", ", absorption: Constant(0.0)"));
+    let (a, ra) = render_one(&mut grey, 0, Hooks::none()).unwrap();
+    let (b, rb) = render_one(&mut spectral, 0, Hooks::none()).unwrap();
+    assert_close(&a, &b, "grey vs spectral white rays");
+    assert!(ra.counters.tir > 1000, "the stone reflects internally");
+    assert_eq!(ra.counters, {
+        let mut c = rb.counters;
+        (c.trace_ns, c.split_ns) = (ra.counters.trace_ns, ra.counters.split_ns);
+        c
+    });
+}

@@ -89,6 +89,8 @@ pub struct Basis {
     /// `W_i · B_k(λ_i)` per grid sample i: the XYZ of a smooth T times B_k is
     /// `Σ_i T_i · weighted[i][k]`.
     weighted: Vec<[Vec3; 3]>,
+    /// M(1): the XYZ of `spectrum(c)` is `white · c`.
+    pub white: Mat3,
 }
 
 /// Centres and standard deviations (nm) of the three Gaussian bumps the bases are mixed
@@ -113,7 +115,13 @@ pub fn basis() -> &'static Basis {
         let weighted = (0..N_SAMPLES)
             .map(|i| std::array::from_fn(|k| spectra[k].0[i] * w[i]))
             .collect();
-        Basis { spectra, weighted }
+        let mut b = Basis {
+            spectra,
+            weighted,
+            white: Mat3::ZERO,
+        };
+        b.white = b.xyz_matrix(&Smooth::constant(1.0));
+        b
     })
 }
 

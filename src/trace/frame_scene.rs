@@ -22,6 +22,7 @@ use obvhs::BvhBuildParams;
 
 use crate::scene::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
 use crate::scene::sequence::Strength;
+use crate::spectral::colour::{cmf, xyz_smooth};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::spectrum::{Smooth, Spectrum};
 use crate::trace::environment::Environment;
@@ -75,6 +76,9 @@ pub struct Emission {
     /// a dense weight per distinct line of the scene made the build and every diffuse hit
     /// cost lights × lines (quadratic in the number of lights with distinct lines).
     pub lines: Vec<Line>,
+    /// XYZ of the whole emission (smooth part and lines): what a white ray of grey
+    /// throughput 1 sees of it.
+    pub xyz: Vec3,
 }
 
 /// One spectral line of an emission.
@@ -111,9 +115,16 @@ impl Emission {
         // Stable: of two spikes at one wavelength the first wins, as `spike_at` finds it.
         own.sort_by_key(|l| l.index);
         own.dedup_by_key(|l| l.index);
+        let mut xyz = xyz_smooth(&s.smooth);
+        for l in &own {
+            if l.weight > 0.0 {
+                xyz += l.weight * cmf(l.lambda);
+            }
+        }
         Emission {
             smooth: s.smooth,
             lines: own,
+            xyz,
         }
     }
 

@@ -55,7 +55,7 @@ use crate::trace::environment::{basis, Environment};
 use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Hull, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
 
-/// A white (polychromatic) ray and its spectral throughput.
+/// A white (polychromatic) ray and its throughput.
 #[derive(Clone, Copy)]
 struct WhiteRay {
     o: Vec3,
@@ -63,7 +63,19 @@ struct WhiteRay {
     depth: u32,
     /// The convex object the ray travels inside, or [`OUTSIDE`].
     inside: u32,
-    throughput: Smooth,
+    throughput: Tp,
+}
+
+/// A white ray's throughput: one number until something spectral (a mirror's or an
+/// absorber's colour, a split's per-wavelength Fresnel) scales it, then a smooth spectrum
+/// kept in the sample's [`Scratch`]. Grey rays skip the 95-sample products (a constant-index
+/// stone's Fresnel and total internal reflections) and see an emitter or the sky through
+/// precomputed XYZ.
+#[derive(Clone, Copy)]
+enum Tp {
+    Grey(f32),
+    /// Index into `Scratch::spectra`.
+    Spectral(u32),
 }
 
 /// What a monochromatic ray estimates.
@@ -135,6 +147,9 @@ fn direction_bin(d: Vec3) -> usize {
 #[derive(Default)]
 pub struct Scratch {
     white: Vec<WhiteRay>,
+    /// The spectral throughputs of this sample's white rays (never changed once stored:
+    /// both children of a total internal reflection share one).
+    spectra: Vec<Smooth>,
     mono: Vec<MonoRay>,
     /// Wavelength bundles waiting to be traced, in creation order.
     bundles: Vec<Bundle>,
@@ -422,6 +437,7 @@ impl<'a> Tracer<'a> {
         let start = Instant::now();
         n.camera_rays += 1;
         scratch.white.clear();
+        scratch.spectra.clear();
         scratch.mono.clear();
         scratch.bundles.clear();
         scratch.lanes.truncate(0);
@@ -443,7 +459,7 @@ impl<'a> Tracer<'a> {
                 d,
                 depth: 0,
                 inside: OUTSIDE,
-                throughput: Smooth::constant(1.0),
+                throughput: Tp::Grey(1.0),
             },
             &mut w,
             true,
@@ -485,14 +501,54 @@ impl<'a> Tracer<'a> {
         out
     }
 
+    /// A white throughput as a spectrum.
+    #[inline]
+    fn spectrum(&self, tp: Tp, w: &Walk) -> Smooth {
+        match tp {
+            Tp::Grey(k) => Smooth::constant(k),
+            Tp::Spectral(i) => w.scratch.spectra[i as usize],
+        }
+    }
+
+    /// Stores a spectral throughput for this sample's white rays.
+    #[inline]
+    fn spectral(&self, s: Smooth, w: &mut Walk) -> Tp {
+        w.scratch.spectra.push(s);
+        Tp::Spectral(w.scratch.spectra.len() as u32 - 1)
+    }
+
+    /// `tp` scaled by `f`.
+    #[inline]
+    fn scaled(&self, tp: Tp, f: f32, w: &mut Walk) -> Tp {
+        match tp {
+            Tp::Grey(k) => Tp::Grey(k * f),
+            Tp::Spectral(i) => {
+                let s = w.scratch.spectra[i as usize].scale(f);
+                self.spectral(s, w)
+            }
+        }
+    }
+
+    /// XYZ of throughput `tp` times emission `e`.
+    #[inline]
+    fn white_seen(&self, e: &Emission, tp: Tp, w: &Walk) -> Vec3 {
+        match tp {
+            Tp::Grey(k) => k * e.xyz,
+            Tp::Spectral(i) => white_emission(e, &w.scratch.spectra[i as usize]),
+        }
+    }
+
     fn white_ray(&self, r: WhiteRay, w: &mut Walk, camera: bool) {
         let s = self.scene;
         w.n.rays += 1;
         let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
-            w.out.xyz += match &s.environment {
+            w.out.xyz += match (&s.environment, r.throughput) {
                 // XYZ(T · Σ c_k B_k) = M(T) c (linear in the texel's RGB).
-                Some(env) => basis().xyz_matrix(&r.throughput) * env.rgb(r.d),
-                None => white_emission(&s.background, &r.throughput),
+                (Some(env), Tp::Grey(k)) => k * (basis().white * env.rgb(r.d)),
+                (Some(env), Tp::Spectral(i)) => {
+                    basis().xyz_matrix(&w.scratch.spectra[i as usize]) * env.rgb(r.d)
+                }
+                (None, tp) => self.white_seen(&s.background, tp, w),
             };
             return;
         };
@@ -511,11 +567,12 @@ impl<'a> Tracer<'a> {
                     let e = &s.lights[*light as usize];
                     // A spot's radiance falls off with angle; a beam's source is unseen.
                     let seen = e.cone.profile(-r.d.dot(normal));
-                    w.out.xyz += seen * white_emission(&e.emission, &r.throughput);
+                    w.out.xyz += seen * self.white_seen(&e.emission, r.throughput, w);
                 }
             }
             Surface::Mirror { reflectance } => {
-                let tp = r.throughput.mul(reflectance);
+                let tp = self.spectrum(r.throughput, w).mul(reflectance);
+                let tp = self.spectral(tp, w);
                 self.push_white(
                     w,
                     Bounce {
@@ -529,7 +586,8 @@ impl<'a> Tracer<'a> {
                 );
             }
             Surface::Diffuse { albedo } => {
-                let tp = r.throughput.mul(albedo);
+                let full = self.spectrum(r.throughput, w);
+                let tp = full.mul(albedo);
                 for (j, e) in s.lights.iter().enumerate() {
                     if self.cancelled() {
                         break;
@@ -548,7 +606,7 @@ impl<'a> Tracer<'a> {
                 // Light that came through specular objects, from the photons (the map's
                 // XYZ already holds the albedo).
                 if let Some(map) = self.caustics {
-                    w.out.xyz += mean_visible(&r.throughput) * map.radiance(p, ns);
+                    w.out.xyz += mean_visible(&full) * map.radiance(p, ns);
                 }
             }
             Surface::Dielectric {
@@ -563,9 +621,11 @@ impl<'a> Tracer<'a> {
                 let mut tp = r.throughput;
                 if !entering {
                     if let Some(a) = absorption {
-                        for (v, k) in tp.0.iter_mut().zip(a.0.iter()) {
+                        let mut full = self.spectrum(tp, w);
+                        for (v, k) in full.0.iter_mut().zip(a.0.iter()) {
                             *v *= (-k * t).exp();
                         }
+                        tp = self.spectral(full, w);
                     }
                 }
                 let cos_i = -r.d.dot(ns);
@@ -588,7 +648,8 @@ impl<'a> Tracer<'a> {
                         entering,
                         depth: r.depth,
                     };
-                    self.split(&hit, &tp, model, n_grid, w);
+                    let full = self.spectrum(tp, w);
+                    self.split(&hit, &full, model, n_grid, w);
                     return;
                 }
                 let eta = if entering { 1.0 / n_const } else { *n_const };
@@ -599,13 +660,15 @@ impl<'a> Tracer<'a> {
                     }
                     Some((dt, _)) => {
                         let f = fresnel_dielectric(cos_i, eta);
-                        self.push_white(w, refl, tp.scale(f));
+                        let reflected = self.scaled(tp, f, w);
+                        self.push_white(w, refl, reflected);
                         let b = Bounce {
                             d: dt,
                             inside: media.refracted,
                             ..refl
                         };
-                        self.push_white(w, b, tp.scale(1.0 - f));
+                        let refracted = self.scaled(tp, 1.0 - f, w);
+                        self.push_white(w, b, refracted);
                     }
                 }
             }
@@ -621,6 +684,7 @@ impl<'a> Tracer<'a> {
         for (v, &ni) in refl.0.iter_mut().zip(n_grid.0.iter()) {
             *v *= fresnel_dielectric(h.cos_i, if h.entering { 1.0 / ni } else { ni });
         }
+        let refl = self.spectral(refl, w);
         self.push_white(
             w,
             Bounce {
@@ -1132,12 +1196,16 @@ impl<'a> Tracer<'a> {
     /// Queues a white ray leaving `b.p` along `b.d`, unless the depth limit or the
     /// throughput cut-off ends it.
     #[inline]
-    fn push_white(&self, w: &mut Walk, b: Bounce, tp: Smooth) {
+    fn push_white(&self, w: &mut Walk, b: Bounce, tp: Tp) {
         if b.depth + 1 > self.settings.max_depth {
             w.n.cut_depth += 1;
             return;
         }
-        if tp.max() < self.settings.min_throughput {
+        let max = match tp {
+            Tp::Grey(k) => k,
+            Tp::Spectral(i) => w.scratch.spectra[i as usize].max(),
+        };
+        if max < self.settings.min_throughput {
             w.n.cut_weight += 1;
             return;
         }
