@@ -1,6 +1,7 @@
 //! The dispersive Whitted tracer (Sun et al. §4, Figs. 4 and 5).
 //!
-//! One camera sample starts one white ray whose throughput is a smooth spectrum. Rays are
+//! One camera sample starts one white ray whose throughput is a smooth spectrum (kept as one
+//! number while it is grey: until a colour or a split's per-wavelength Fresnel scales it). Rays are
 //! kept on two explicit stacks rather than in recursion: white rays, and the monochromatic
 //! rays that splits create. At a dielectric both Fresnel branches are followed (total
 //! internal reflection takes the whole weight); mirrors reflect; diffuse surfaces are lit
@@ -177,12 +178,15 @@ pub struct Scratch {
 /// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
 /// two branches the reflection stays inside and the refraction leaves. So each lane's tree
 /// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
-/// and a step is: the exit of every lane from the hull planes ([`Hull::exit_near`], which
-/// starts from the facet the neighbouring lane left by), then Fresnel and Snell per lane. Lanes that refract out leave
-/// the bundle for the per-ray path (they may meet anything); lanes that die (depth,
-/// weight) are dropped. Lanes hitting different facets need no splitting: the exit pass
-/// is per lane anyway.
+/// and a step takes the lanes four at a time: the facet the lane before them left by is
+/// tested for all four at once ([`Hull::leaves_by4`]), a lane it does not take searches
+/// from a learned guess ([`Hull::exit_near`]), then Snell and Fresnel run on the four
+/// together, each with its own facet. Lanes that refract out leave the bundle: traced at
+/// once when only lights and sky lie beyond, else queued for the per-ray path in its order
+/// (they may meet anything); lanes that die (depth, weight) are dropped. Lanes hitting
+/// different facets need no splitting.
 ///
+/// [`Hull::leaves_by4`]: crate::trace::frame_scene::Hull::leaves_by4
 /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
 #[derive(Clone, Copy)]
 struct Bundle {
