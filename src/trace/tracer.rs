@@ -144,6 +144,53 @@ fn direction_bin(d: Vec3) -> usize {
     cell(u) * GUESS_BINS + cell(v)
 }
 
+/// Per stone, facet a lane last reflected off (or its entry) and direction bin
+/// ([`direction_bin`]): the facet such a lane last left by, the guess for the next one.
+/// Only a starting point for [`Hull::exit_near`], whose answer does not depend on it, so
+/// this per-thread memory cannot change a pixel. A fixed direct-mapped table keyed by a
+/// hash: bounded whatever the number of stones and facets, never reset when bundles
+/// alternate between stones; a collision only costs a worse guess.
+///
+/// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
+#[derive(Default)]
+struct Guesses {
+    /// (tag, facet) per slot; allocated on first use.
+    slots: Vec<(u32, u32)>,
+}
+
+/// Slots of [`Guesses`] (64 KiB per thread).
+const GUESS_SLOTS: usize = 1 << 13;
+
+impl Guesses {
+    /// The slot and tag of (stone, facet left, direction bin).
+    #[inline]
+    fn key(stone: u32, from: u32, bin: usize) -> (usize, u32) {
+        let k = ((stone as u64) << 40) | ((from as u64) << 8) | bin as u64;
+        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        ((h >> 51) as usize, (h >> 19) as u32)
+    }
+
+    /// The guess for a stone of `planes` planes: a facet index below `planes` (a tag that
+    /// matched another stone's entry must not index past this one's planes).
+    #[inline]
+    fn get(&mut self, (slot, tag): (usize, u32), planes: usize) -> u32 {
+        if self.slots.is_empty() {
+            self.slots = vec![(0, 0); GUESS_SLOTS];
+        }
+        let (t, f) = self.slots[slot];
+        if t == tag && (f as usize) < planes {
+            f
+        } else {
+            0
+        }
+    }
+
+    #[inline]
+    fn set(&mut self, (slot, tag): (usize, u32), facet: u32) {
+        self.slots[slot] = (tag, facet);
+    }
+}
+
 /// Per-thread ray stacks, reused across samples.
 #[derive(Default)]
 pub struct Scratch {
@@ -159,15 +206,8 @@ pub struct Scratch {
     /// The refracted rays that left the stone while a bundle was traced, with their lane
     /// and depth (to queue them in the per-ray order).
     escaped: Vec<(u32, u32, MonoRay)>,
-    /// Per facet of the hull `next_of_hull` (and a last slot for entering) and per
-    /// direction bin ([`direction_bin`]), the facet a lane that had reflected off that facet
-    /// in about that direction last left by: the guess for the next such lane. Only a
-    /// starting point for [`Hull::exit_near`], whose answer does not depend on it, so this
-    /// per-thread memory cannot change a pixel.
-    ///
-    /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
-    next_facet: Vec<u32>,
-    next_of_hull: u32,
+    /// Exit guesses ([`Guesses`]).
+    guesses: Guesses,
     /// Counting-sort space for the escapes of a bundle.
     run_end: Vec<u32>,
     slot: Vec<u32>,
@@ -820,12 +860,6 @@ impl<'a> Tracer<'a> {
         let start = b.start;
         let ends = s.leaving_ends(b.inside);
         let planes = hull.planes();
-        let slots = (planes + 1) * GUESS_BINS * GUESS_BINS;
-        if w.scratch.next_of_hull != b.inside || w.scratch.next_facet.len() != slots {
-            w.scratch.next_of_hull = b.inside;
-            w.scratch.next_facet.clear();
-            w.scratch.next_facet.resize(slots, 0);
-        }
         let mut shared = Some(b.origin);
         let mut depth = b.depth;
         w.scratch.escaped.clear();
@@ -850,14 +884,10 @@ impl<'a> Tracer<'a> {
             // neighbouring wavelengths almost always share (the first group: the facet that
             // rays leaving the first lane's last facet in about its direction last left
             // by); a lane that facet does not take searches from that learned guess.
-            let learned_slot = |lane: &Lane| {
-                let from = match lane.facet {
-                    ENTERED => planes,
-                    f => f as usize,
-                };
-                from * GUESS_BINS * GUESS_BINS + direction_bin(lane.d)
-            };
-            let mut guess = w.scratch.next_facet[learned_slot(&w.scratch.lanes.lane[start])];
+            let learned_slot =
+                |lane: &Lane| Guesses::key(b.inside, lane.facet, direction_bin(lane.d));
+            let first = learned_slot(&w.scratch.lanes.lane[start]);
+            let mut guess = w.scratch.guesses.get(first, planes);
             let mut kept = start;
             for i in (0..n).step_by(4) {
                 let g = (n - i).min(4);
@@ -878,9 +908,10 @@ impl<'a> Tracer<'a> {
                     } else {
                         let lane = sc.lanes.lane[k0 + q];
                         let at = learned_slot(&lane);
-                        match hull.exit_near(shared.unwrap_or(lane.o), lane.d, sc.next_facet[at]) {
+                        let o = shared.unwrap_or(lane.o);
+                        match hull.exit_near(o, lane.d, sc.guesses.get(at, planes)) {
                             Some((t, j)) => {
-                                sc.next_facet[at] = j;
+                                sc.guesses.set(at, j);
                                 (t, j)
                             }
                             None => (f32::INFINITY, 0),
