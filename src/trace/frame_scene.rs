@@ -576,9 +576,79 @@ struct Without {
     prims: Vec<Prim>,
     /// The box around them all (the root node's).
     bounds: Aabb,
+    /// Bounding spheres of the surfaces left, four to a group (x, y, z, r² as vectors;
+    /// padding never hit), when there are at most [`MAX_SPHERES`]: most rays leaving a stone
+    /// pass every light, and these tests show it without a traversal.
+    spheres: Vec<[Vec4; 4]>,
     /// Whether every triangle left is an emitter's: a ray leaving the object then only
     /// meets a light or the sky, and spawns nothing.
     emitters_only: bool,
+}
+
+/// At most this many surfaces get bounding spheres in a [`Without`].
+const MAX_SPHERES: usize = 16;
+
+/// Bounding spheres (centre, squared radius with a margin) of the surfaces of `tris`, four
+/// to a group; none when there are more than [`MAX_SPHERES`] surfaces.
+fn surface_spheres(tris: &[Triangle], surface: &[u32]) -> Vec<[Vec4; 4]> {
+    let mut ids: Vec<u32> = surface.to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.len() > MAX_SPHERES {
+        return Vec::new();
+    }
+    let spheres: Vec<(Vec3, f32)> = ids
+        .iter()
+        .map(|&id| {
+            let verts = || {
+                tris.iter()
+                    .zip(surface)
+                    .filter(move |(_, &s)| s == id)
+                    .flat_map(|(t, _)| [t.v0, t.v1, t.v2])
+                    .map(Vec3::from)
+            };
+            let (lo, hi) =
+                verts().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            let c = 0.5 * (lo + hi);
+            let r = verts().map(|v| v.distance(c)).fold(0.0f32, f32::max);
+            // A margin far above rounding: the test must never miss a light.
+            let r = r * 1.001 + 1e-4 * (1.0 + c.abs().max_element());
+            (c, r * r)
+        })
+        .collect();
+    spheres
+        .chunks(4)
+        .map(|q| {
+            // Padding: a sphere of radius −1 (r² < 0) that nothing is inside or near.
+            let at = |k: usize| q.get(k).copied().unwrap_or((Vec3::ZERO, -1.0));
+            [
+                Vec4::new(at(0).0.x, at(1).0.x, at(2).0.x, at(3).0.x),
+                Vec4::new(at(0).0.y, at(1).0.y, at(2).0.y, at(3).0.y),
+                Vec4::new(at(0).0.z, at(1).0.z, at(2).0.z, at(3).0.z),
+                Vec4::new(at(0).1, at(1).1, at(2).1, at(3).1),
+            ]
+        })
+        .collect()
+}
+
+/// Whether the ray from `o` along `d` may meet any of the spheres.
+#[inline]
+fn may_meet(spheres: &[[Vec4; 4]], o: Vec3, d: Vec3) -> bool {
+    let dd = Vec4::splat(d.length_squared());
+    spheres.iter().any(|[cx, cy, cz, r2]| {
+        let (x, y, z) = (
+            *cx - Vec4::splat(o.x),
+            *cy - Vec4::splat(o.y),
+            *cz - Vec4::splat(o.z),
+        );
+        let b = x * d.x + y * d.y + z * d.z;
+        let oc2 = x * x + y * y + z * z;
+        // Inside a sphere, or ahead of the ray and passing within its radius (the squared
+        // distance of the centre from the line is oc² − b²/|d|²).
+        let inside = oc2.cmple(*r2);
+        let ahead = b.cmpgt(Vec4::ZERO) & (oc2 * dd - b * b).cmple(*r2 * dd);
+        (inside | ahead).any()
+    })
 }
 
 /// At most this many convex objects get a [`Without`] BVH each.
@@ -612,7 +682,11 @@ impl FrameScene {
             return Some((t, p.normal, p.surface));
         };
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
-        // Most rays leaving a stone miss everything else: one box test, not a traversal.
+        // Most rays leaving a stone miss everything else: a few sphere tests or one box
+        // test, not a traversal.
+        if !w.spheres.is_empty() && !may_meet(&w.spheres, o, d) {
+            return None;
+        }
         if w.bounds.intersect_ray(&ray) == f32::INFINITY {
             return None;
         }
@@ -882,9 +956,11 @@ pub fn extract_cancellable(
                     Surface::Emitter { .. }
                 )
             });
+            let surface: Vec<u32> = keep.iter().map(|&i| prims_in[i].surface).collect();
             without[x as usize] = Some(Without {
                 emitters_only,
                 bounds: b.nodes[0].aabb,
+                spheres: surface_spheres(&sub, &surface),
                 tris: b
                     .primitive_indices
                     .iter()
@@ -937,4 +1013,54 @@ pub fn extract_cancellable(
         bvh_seconds,
         without,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sphere test before an escape's traversal may only skip rays that meet nothing:
+    /// every ray that hits one of a few scattered quads passes it, and most that miss fail it.
+    #[test]
+    fn the_light_spheres_never_skip_a_hit() {
+        let mut tris = Vec::new();
+        let mut surface = Vec::new();
+        for k in 0..6u32 {
+            let a = k as f32 * 1.047;
+            let c = Vec3A::new(2.4 * a.cos(), 1.7, 2.4 * a.sin());
+            let (u, v) = (Vec3A::new(-a.sin(), 0.0, a.cos()) * 0.125, Vec3A::Y * 0.125);
+            let q = [c - u - v, c + u - v, c + u + v, c - u + v];
+            tris.push(Triangle {
+                v0: q[0],
+                v1: q[1],
+                v2: q[2],
+            });
+            tris.push(Triangle {
+                v0: q[0],
+                v1: q[2],
+                v2: q[3],
+            });
+            surface.extend([k, k]);
+        }
+        let spheres = surface_spheres(&tris, &surface);
+        assert_eq!(spheres.len(), 2);
+        let rt: Vec<RtTriangle> = tris.iter().map(RtTriangle::from).collect();
+        let (mut hits, mut culled) = (0, 0);
+        for i in 0..100_000u32 {
+            let u1 = crate::trace::sampler::radical_inverse2(i);
+            let u2 = (i as f32 * 0.618_034).fract();
+            let (z, phi) = (1.0 - 2.0 * u1, std::f32::consts::TAU * u2);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let d = Vec3::new(r * phi.cos(), z, r * phi.sin());
+            let o = Vec3::new(0.1, 0.05, -0.07);
+            let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+            let hit = rt.iter().any(|t| t.intersect(&ray) < f32::INFINITY);
+            let may = may_meet(&spheres, o, d);
+            assert!(may || !hit, "a hit was skipped: {d}");
+            hits += hit as u32;
+            culled += !may as u32;
+        }
+        assert!(hits > 100, "{hits}");
+        assert!(culled > 90_000, "{culled}");
+    }
 }
