@@ -281,6 +281,44 @@ enum Sky {
     Fixed(f32),
 }
 
+impl Sky {
+    /// What a monochromatic ray of `lambda` and `kind` sees of `scene`'s sky: a stratum ray
+    /// the band times the map's spectrum at λ, a line ray nothing of a (smooth) map, and
+    /// without a map the background's smooth part over the band, or its line.
+    fn of(scene: &FrameScene, lambda: f32, kind: Mono) -> Sky {
+        match (&scene.environment, kind) {
+            (Some(_), Mono::Band(b)) => {
+                let bases = &basis().spectra;
+                let at = Vec3::new(
+                    bases[0].eval(lambda),
+                    bases[1].eval(lambda),
+                    bases[2].eval(lambda),
+                );
+                Sky::Map(b, at)
+            }
+            (Some(_), Mono::Line(_)) => Sky::Fixed(0.0),
+            (None, Mono::Band(b)) => Sky::Fixed(b * scene.background.smooth.eval(lambda)),
+            (None, Mono::Line(i)) => Sky::Fixed(scene.background.line(i)),
+        }
+    }
+
+    /// The radiance seen along `d` (per unit throughput, before cmf): the map's texel RGB
+    /// weighted by B_k(λ), so `Σ c_k B_k(λ)` as [`Basis::eval`] computes it.
+    ///
+    /// [`Basis::eval`]: crate::trace::environment::Basis::eval
+    #[inline]
+    fn seen(self, env: Option<&Environment>, d: Vec3) -> f32 {
+        match (self, env) {
+            (Sky::Map(b, at), Some(env)) => {
+                let t = env.rgb(d);
+                b * (t.x * at.x + t.y * at.y + t.z * at.z)
+            }
+            (Sky::Fixed(v), _) => v,
+            (Sky::Map(..), None) => unreachable!("a map lane in a scene without one"),
+        }
+    }
+}
+
 /// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
 /// as they die; their constants stay where the split put them (`consts[start + id]`).
 #[derive(Default)]
@@ -780,22 +818,7 @@ impl<'a> Tracer<'a> {
                 return;
             }
             if bundled {
-                let sky = match (&s.environment, kind) {
-                    (Some(_), Mono::Band(b)) => {
-                        let bases = &basis().spectra;
-                        let at = Vec3::new(
-                            bases[0].eval(lambda),
-                            bases[1].eval(lambda),
-                            bases[2].eval(lambda),
-                        );
-                        Sky::Map(b, at)
-                    }
-                    (Some(_), Mono::Line(_)) => Sky::Fixed(0.0),
-                    (None, _) => Sky::Fixed(match kind {
-                        Mono::Band(b) => b * s.background.smooth.eval(lambda),
-                        Mono::Line(i) => s.background.line(i),
-                    }),
-                };
+                let sky = Sky::of(s, lambda, kind);
                 let c = LaneConst {
                     lambda,
                     kind,
@@ -992,7 +1015,7 @@ impl<'a> Tracer<'a> {
         };
         let (ior, id) = (c.ior, lane.id);
         if !t.is_finite() {
-            self.mono_escape(&r, w);
+            self.mono_escape(&r, (c.sky, c.cmf), w);
             return;
         }
         let normal = st.hull.plane(facet);
@@ -1190,31 +1213,17 @@ impl<'a> Tracer<'a> {
     fn leave_bundle(&self, st: &Step, id: u32, out: MonoRay, w: &mut Walk) {
         if st.ends {
             // Nothing it meets spawns a ray or draws a sample: nothing to order. What it
-            // sees of the sky is `mono_escape`'s arithmetic on the lane's constants.
-            w.n.rays += 1;
-            w.n.mono_casts += 1;
-            match self.scene.intersect_leaving(out.left, out.o, out.d) {
-                Some(hit) => self.mono_hit(out, hit, w),
-                None => {
-                    let c = &w.scratch.lanes.consts[st.start + id as usize];
-                    let seen = match (c.sky, &self.scene.environment) {
-                        (Sky::Map(b, at), Some(env)) => {
-                            let t = env.rgb(out.d);
-                            b * (t.x * at.x + t.y * at.y + t.z * at.z)
-                        }
-                        (Sky::Fixed(v), _) => v,
-                        (Sky::Map(..), None) => unreachable!("a map lane in a scene without one"),
-                    };
-                    w.out.xyz += (out.throughput * seen) * c.cmf;
-                }
-            }
+            // sees of the sky comes from the lane's constants.
+            let c = &w.scratch.lanes.consts[st.start + id as usize];
+            let seen = (c.sky, c.cmf);
+            self.mono_ray_seeing(out, || seen, w);
         } else {
             w.scratch.escaped.push((id, st.depth, out));
         }
     }
 
-    /// Whether a ray of a hit at `depth` with `weight` is traced: the cut-offs of
-    /// [`Tracer::push_mono`], counted the same way.
+    /// Whether a ray spawned at a hit at `depth` with `weight` (for a white ray, its largest
+    /// sample) is traced: the depth limit, then the throughput cut-off, each counted.
     #[inline]
     fn admit(&self, w: &mut Walk, depth: u32, weight: f32) -> bool {
         if depth + 1 > self.settings.max_depth {
@@ -1232,16 +1241,13 @@ impl<'a> Tracer<'a> {
     /// throughput cut-off ends it.
     #[inline]
     fn push_white(&self, w: &mut Walk, b: Bounce, tp: Tp) {
-        if b.depth + 1 > self.settings.max_depth {
-            w.n.cut_depth += 1;
-            return;
-        }
         let max = match tp {
             Tp::Grey(k) => k,
+            // Past the depth limit the largest sample is not needed: `admit` cuts first.
+            Tp::Spectral(_) if b.depth + 1 > self.settings.max_depth => 0.0,
             Tp::Spectral(i) => w.scratch.spectra[i as usize].max(),
         };
-        if max < self.settings.min_throughput {
-            w.n.cut_weight += 1;
+        if !self.admit(w, b.depth, max) {
             return;
         }
         w.scratch.white.push(WhiteRay {
@@ -1255,12 +1261,7 @@ impl<'a> Tracer<'a> {
 
     #[inline]
     fn push_mono(&self, w: &mut Walk, r: &MonoRay, b: Bounce, weight: f32) {
-        if b.depth + 1 > self.settings.max_depth {
-            w.n.cut_depth += 1;
-            return;
-        }
-        if weight < self.settings.min_throughput {
-            w.n.cut_weight += 1;
+        if !self.admit(w, b.depth, weight) {
             return;
         }
         w.scratch.mono.push(MonoRay {
@@ -1284,19 +1285,22 @@ impl<'a> Tracer<'a> {
     }
 
     /// A monochromatic ray that leaves the scene: what it sees of the environment or the
-    /// background.
-    fn mono_escape(&self, r: &MonoRay, w: &mut Walk) {
-        let s = self.scene;
-        let seen = match (&s.environment, r.kind) {
-            (Some(env), Mono::Band(b)) => b * basis().eval(env.rgb(r.d), r.lambda),
-            // A smooth map has no lines.
-            (Some(_), Mono::Line(_)) => 0.0,
-            (None, _) => self.mono_emission(&s.background, r),
-        };
-        w.out.xyz += (r.throughput * seen) * cmf(r.lambda);
+    /// background, from its [`Sky`] and cmf(λ).
+    #[inline]
+    fn mono_escape(&self, r: &MonoRay, (sky, cmf): (Sky, Vec3), w: &mut Walk) {
+        let seen = sky.seen(self.scene.environment.as_deref(), r.d);
+        w.out.xyz += (r.throughput * seen) * cmf;
     }
 
     fn mono_ray(&self, r: MonoRay, w: &mut Walk) {
+        let sky = || (Sky::of(self.scene, r.lambda, r.kind), cmf(r.lambda));
+        self.mono_ray_seeing(r, sky, w);
+    }
+
+    /// [`Tracer::mono_ray`] with the ray's sky and cmf(λ) from `sky` (asked only if the ray
+    /// leaves the scene).
+    #[inline]
+    fn mono_ray_seeing(&self, r: MonoRay, sky: impl FnOnce() -> (Sky, Vec3), w: &mut Walk) {
         let s = self.scene;
         w.n.rays += 1;
         w.n.mono_casts += 1;
@@ -1306,7 +1310,7 @@ impl<'a> Tracer<'a> {
             next_hit(s, r.o, r.d, r.inside)
         };
         let Some(hit) = hit else {
-            self.mono_escape(&r, w);
+            self.mono_escape(&r, sky(), w);
             return;
         };
         self.mono_hit(r, hit, w);
