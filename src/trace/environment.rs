@@ -42,7 +42,7 @@ use std::io::{BufReader, Seek};
 use std::path::Path;
 use std::sync::OnceLock;
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Vec3, Vec4};
 
 use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
 use crate::scene::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
@@ -322,16 +322,6 @@ impl Environment {
         self.texels[y * self.width + x]
     }
 
-    /// World direction → map frame (turn by −α about +y).
-    #[inline]
-    fn to_map(&self, d: Vec3) -> Vec3 {
-        Vec3::new(
-            d.x * self.cos_a - d.z * self.sin_a,
-            d.y,
-            d.x * self.sin_a + d.z * self.cos_a,
-        )
-    }
-
     /// Map frame → world direction (turn by +α about +y).
     #[inline]
     fn to_world(&self, l: Vec3) -> Vec3 {
@@ -349,19 +339,57 @@ impl Environment {
     /// texel in the map (NaN lands in row or column 0).
     #[inline]
     fn index(&self, d: Vec3) -> usize {
-        let l = self.to_map(d);
+        let [x, y, z] = [d.x, d.y, d.z].map(Vec4::splat);
+        let (g, l) = self.guess4([x, y, z]);
+        self.settle(g, l, 0)
+    }
+
+    /// [`Environment::index`] of four world directions (x, y and z by lane) at once: the
+    /// guesses four lanes to a step, the edge tests per lane. The same texels as four calls.
+    #[inline]
+    pub fn index4(&self, d: [Vec4; 3]) -> [usize; 4] {
+        let (g, l) = self.guess4(d);
+        std::array::from_fn(|q| self.settle(g, l, q))
+    }
+
+    /// The row and column guesses of four directions, and the directions in the map frame
+    /// (y clamped to [−1, 1]; the azimuth's (x, z) = (−l_z, l_x)).
+    #[inline]
+    fn guess4(&self, [dx, dy, dz]: [Vec4; 3]) -> (([f32; 4], [f32; 4]), [[f32; 4]; 3]) {
+        // World → map frame (turn by −α about +y).
+        let (c, s) = (Vec4::splat(self.cos_a), Vec4::splat(self.sin_a));
+        let (lx, lz) = (dx * c - dz * s, dx * s + dz * c);
+        let y = dy.clamp(Vec4::splat(-1.0), Vec4::ONE);
+        let (w, h) = (self.width as f32, self.height as f32);
+        let row = acos_approx(y) / Vec4::splat(PI) * Vec4::splat(h);
+        let (x, z) = (-lz, lx);
+        let col = (Vec4::splat(0.5) + atan2_approx(z, x) / Vec4::splat(2.0 * PI)) * Vec4::splat(w);
+        (
+            (row.to_array(), col.to_array()),
+            [x.to_array(), y.to_array(), z.to_array()],
+        )
+    }
+
+    /// Lane `q`'s texel: its guesses moved across the row and column edges until the edge
+    /// tests agree.
+    #[inline]
+    fn settle(
+        &self,
+        (row, col): ([f32; 4], [f32; 4]),
+        [x, y, z]: [[f32; 4]; 3],
+        q: usize,
+    ) -> usize {
         let (w, h) = (self.width, self.height);
-        let y = l.y.clamp(-1.0, 1.0);
+        let (x, y, z) = (x[q], y[q], z[q]);
         // `as usize` saturates (NaN → 0).
-        let mut j = ((acos_approx(y) / PI * h as f32) as usize).min(h - 1);
+        let mut j = (row[q] as usize).min(h - 1);
         while j > 0 && y > self.row_cos[j] {
             j -= 1;
         }
         while j + 1 < h && y <= self.row_cos[j + 1] {
             j += 1;
         }
-        let (x, z) = (-l.z, l.x);
-        let mut i = (((0.5 + atan2_approx(z, x) / (2.0 * PI)) * w as f32) as usize).min(w - 1);
+        let mut i = (col[q] as usize).min(w - 1);
         // Whether the direction's azimuth is at or past edge k (|angle| < π apart here).
         let past = |k: usize| {
             let (c, s) = self.col_edge[k];
@@ -377,6 +405,12 @@ impl Environment {
             }
         }
         j * w + i
+    }
+
+    /// The texel at an index from [`Environment::index4`].
+    #[inline]
+    pub fn at(&self, index: usize) -> Vec3 {
+        self.texels[index]
     }
 
     /// Linear Rec. 709 radiance seen along world direction `d`.
@@ -427,40 +461,34 @@ impl Environment {
     }
 }
 
-/// arccos within 7e-5 rad (Abramowitz and Stegun 4.4.45), for a first guess of a row.
+/// arccos within 7e-5 rad (Abramowitz and Stegun 4.4.45) by lane, for a first guess of a
+/// row.
 #[inline]
-fn acos_approx(y: f32) -> f32 {
+fn acos_approx(y: Vec4) -> Vec4 {
     let a = y.abs();
-    let r = (1.0 - a).max(0.0).sqrt()
-        * (1.570_728_8 + a * (-0.212_114_4 + a * (0.074_261 - 0.018_729_3 * a)));
-    if y < 0.0 {
-        PI - r
-    } else {
-        r
-    }
+    let poly = Vec4::splat(1.570_728_8)
+        + a * (Vec4::splat(-0.212_114_4)
+            + a * (Vec4::splat(0.074_261) - Vec4::splat(0.018_729_3) * a));
+    let r = (Vec4::ONE - a).max(Vec4::ZERO).sqrt() * poly;
+    Vec4::select(y.cmplt(Vec4::ZERO), Vec4::splat(PI) - r, r)
 }
 
-/// atan2(y, x) within 1e-5 rad (Abramowitz and Stegun 4.4.47 with octant reduction), for a
-/// first guess of a column; 0 at the origin.
+/// atan2(y, x) within 1e-5 rad (Abramowitz and Stegun 4.4.47 with octant reduction) by
+/// lane, for a first guess of a column; 0 at the origin.
 #[inline]
-fn atan2_approx(y: f32, x: f32) -> f32 {
+fn atan2_approx(y: Vec4, x: Vec4) -> Vec4 {
     let (ax, ay) = (x.abs(), y.abs());
     let (lo, hi) = (ax.min(ay), ax.max(ay));
-    let t = if hi > 0.0 { lo / hi } else { 0.0 };
+    let t = Vec4::select(hi.cmpgt(Vec4::ZERO), lo / hi, Vec4::ZERO);
     let s = t * t;
-    let mut r =
-        t * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
-    if ay > ax {
-        r = 0.5 * PI - r;
-    }
-    if x < 0.0 {
-        r = PI - r;
-    }
-    if y < 0.0 {
-        -r
-    } else {
-        r
-    }
+    let poly = Vec4::splat(0.999_866)
+        + s * (Vec4::splat(-0.330_299_5)
+            + s * (Vec4::splat(0.180_141)
+                + s * (Vec4::splat(-0.085_133) + s * Vec4::splat(0.020_835_1))));
+    let mut r = t * poly;
+    r = Vec4::select(ay.cmpgt(ax), Vec4::splat(0.5 * PI) - r, r);
+    r = Vec4::select(x.cmplt(Vec4::ZERO), Vec4::splat(PI) - r, r);
+    Vec4::select(y.cmplt(Vec4::ZERO), -r, r)
 }
 
 /// Solid angle of one texel in row `j`.

@@ -702,6 +702,21 @@ impl FrameScene {
         }
     }
 
+    /// Whether a ray that has just refracted out of convex object `left` surely meets
+    /// nothing: the early outs of [`FrameScene::intersect_leaving`] (light spheres, then the
+    /// box), without its traversal. `false` says only "maybe".
+    #[inline]
+    pub fn misses_all_leaving(&self, left: u32, o: Vec3, d: Vec3) -> bool {
+        let Some(Some(w)) = self.without.get(left as usize) else {
+            return false;
+        };
+        if !w.spheres.is_empty() && !may_meet(&w.spheres, o, d) {
+            return true;
+        }
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        w.bounds.intersect_ray(&ray) == f32::INFINITY
+    }
+
     /// Whether a ray that has just refracted out of convex object `left` ends at its next
     /// hit: it can meet only emitters or leave the scene, so it spawns no rays and draws
     /// no samples, and it may be traced at once rather than queued.

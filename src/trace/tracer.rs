@@ -43,7 +43,7 @@ use std::f32::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use glam::{Vec3, Vec4};
+use glam::{BVec4A, Vec3, Vec4};
 
 use crate::output::stats::Counters;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
@@ -309,12 +309,18 @@ impl Sky {
     #[inline]
     fn seen(self, env: Option<&Environment>, d: Vec3) -> f32 {
         match (self, env) {
-            (Sky::Map(b, at), Some(env)) => {
-                let t = env.rgb(d);
-                b * (t.x * at.x + t.y * at.y + t.z * at.z)
-            }
+            (Sky::Map(..), Some(env)) => self.of_texel(env.rgb(d)),
             (Sky::Fixed(v), _) => v,
             (Sky::Map(..), None) => unreachable!("a map lane in a scene without one"),
+        }
+    }
+
+    /// [`Sky::seen`] of a direction that sees map texel `t` (RGB).
+    #[inline]
+    fn of_texel(self, t: Vec3) -> f32 {
+        match self {
+            Sky::Map(b, at) => b * (t.x * at.x + t.y * at.y + t.z * at.z),
+            Sky::Fixed(v) => v,
         }
     }
 }
@@ -1175,6 +1181,18 @@ impl<'a> Tracer<'a> {
         };
         let lane = |v: &[[f32; 4]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
         let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
+        // Into a lights-only scene, the lanes that surely miss every light see the sky: its
+        // texels found four lanes at a time (the lanes that do not leave look along the
+        // first leaving lane, so every lookup is of a real direction).
+        let (env, mut sky_texel) = (self.scene.environment.as_deref(), None);
+        if st.ends && leave != 0 {
+            if let Some(env) = env {
+                let q0 = leave.trailing_zeros() as usize;
+                let leaving = BVec4A::from_array(std::array::from_fn(|q| leave & (1 << q) != 0));
+                let pick = |v: Vec4| Vec4::select(leaving, v, Vec4::splat(v[q0]));
+                sky_texel = Some(env.index4([pick(tx), pick(ty), pick(tz)]));
+            }
+        }
         // Lanes that leave first (their ids and constants are read before any slot is
         // reused), then the kept ones compacted in order.
         let mut m = leave;
@@ -1183,14 +1201,26 @@ impl<'a> Tracer<'a> {
             m &= m - 1;
             let l = &w.scratch.lanes;
             let id = l.lane[k0 + q].id;
-            let LaneConst { lambda, kind, .. } = l.consts[st.start + id as usize];
+            let c = l.consts[st.start + id as usize];
+            let (o, d) = (lane(&refr_o, q), lane(&refr_d, q));
+            if st.ends && self.scene.misses_all_leaving(st.inside, o, d) {
+                // What `mono_ray` does for a ray that meets nothing, with the same arithmetic.
+                w.n.rays += 1;
+                w.n.mono_casts += 1;
+                let seen = match (env, sky_texel) {
+                    (Some(env), Some(texel)) => c.sky.of_texel(env.at(texel[q])),
+                    _ => c.sky.seen(env, d),
+                };
+                w.out.xyz += (refr_w[q] * seen) * c.cmf;
+                continue;
+            }
             let out = MonoRay {
-                o: lane(&refr_o, q),
-                d: lane(&refr_d, q),
+                o,
+                d,
                 depth: st.depth + 1,
                 inside: OUTSIDE,
-                lambda,
-                kind,
+                lambda: c.lambda,
+                kind: c.kind,
                 throughput: refr_w[q],
                 left: st.inside,
             };
