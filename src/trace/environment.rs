@@ -340,22 +340,20 @@ impl Environment {
     #[inline]
     fn index(&self, d: Vec3) -> usize {
         let [x, y, z] = [d.x, d.y, d.z].map(Vec4::splat);
-        let (g, l) = self.guess4([x, y, z]);
-        self.settle(g, l, 0)
+        self.settle(&self.guess4([x, y, z]), 0)
     }
 
     /// [`Environment::index`] of four world directions (x, y and z by lane) at once: the
     /// guesses four lanes to a step, the edge tests per lane. The same texels as four calls.
     #[inline]
     pub fn index4(&self, d: [Vec4; 3]) -> [usize; 4] {
-        let (g, l) = self.guess4(d);
-        std::array::from_fn(|q| self.settle(g, l, q))
+        let g = self.guess4(d);
+        std::array::from_fn(|q| self.settle(&g, q))
     }
 
-    /// The row and column guesses of four directions, and the directions in the map frame
-    /// (y clamped to [−1, 1]; the azimuth's (x, z) = (−l_z, l_x)).
+    /// The row and column guesses of four directions.
     #[inline]
-    fn guess4(&self, [dx, dy, dz]: [Vec4; 3]) -> (([f32; 4], [f32; 4]), [[f32; 4]; 3]) {
+    fn guess4(&self, [dx, dy, dz]: [Vec4; 3]) -> Guess4 {
         // World → map frame (turn by −α about +y).
         let (c, s) = (Vec4::splat(self.cos_a), Vec4::splat(self.sin_a));
         let (lx, lz) = (dx * c - dz * s, dx * s + dz * c);
@@ -364,32 +362,30 @@ impl Environment {
         let row = acos_approx(y) / Vec4::splat(PI) * Vec4::splat(h);
         let (x, z) = (-lz, lx);
         let col = (Vec4::splat(0.5) + atan2_approx(z, x) / Vec4::splat(2.0 * PI)) * Vec4::splat(w);
-        (
-            (row.to_array(), col.to_array()),
-            [x.to_array(), y.to_array(), z.to_array()],
-        )
+        Guess4 {
+            row: row.to_array(),
+            col: col.to_array(),
+            x: x.to_array(),
+            y: y.to_array(),
+            z: z.to_array(),
+        }
     }
 
     /// Lane `q`'s texel: its guesses moved across the row and column edges until the edge
     /// tests agree.
     #[inline]
-    fn settle(
-        &self,
-        (row, col): ([f32; 4], [f32; 4]),
-        [x, y, z]: [[f32; 4]; 3],
-        q: usize,
-    ) -> usize {
+    fn settle(&self, g: &Guess4, q: usize) -> usize {
         let (w, h) = (self.width, self.height);
-        let (x, y, z) = (x[q], y[q], z[q]);
+        let (x, y, z) = (g.x[q], g.y[q], g.z[q]);
         // `as usize` saturates (NaN → 0).
-        let mut j = (row[q] as usize).min(h - 1);
+        let mut j = (g.row[q] as usize).min(h - 1);
         while j > 0 && y > self.row_cos[j] {
             j -= 1;
         }
         while j + 1 < h && y <= self.row_cos[j + 1] {
             j += 1;
         }
-        let mut i = (col[q] as usize).min(w - 1);
+        let mut i = (g.col[q] as usize).min(w - 1);
         // Whether the direction's azimuth is at or past edge k (|angle| < π apart here).
         let past = |k: usize| {
             let (c, s) = self.col_edge[k];
@@ -459,6 +455,16 @@ impl Environment {
         let l = Vec3::new(sin_t * phi.sin(), cos_t, -sin_t * phi.cos());
         Some((self.to_world(l), rgb, y / self.total))
     }
+}
+
+/// Four directions' first guesses of their texel (fractional row and column) and the
+/// directions in the map frame (y clamped to [−1, 1]; the azimuth's (x, z) = (−l_z, l_x)).
+struct Guess4 {
+    row: [f32; 4],
+    col: [f32; 4],
+    x: [f32; 4],
+    y: [f32; 4],
+    z: [f32; 4],
 }
 
 /// arccos within 7e-5 rad (Abramowitz and Stegun 4.4.45) by lane, for a first guess of a
@@ -730,6 +736,27 @@ mod tests {
                     "direction {d}"
                 );
             }
+        }
+        // Four lanes at a time: the texels of four single lookups, garbage lanes included.
+        let dirs: Vec<Vec3> = (0..4001u32)
+            .map(|k| {
+                let u = crate::trace::sampler::radical_inverse2(k);
+                let phi = 2.0 * std::f32::consts::PI * (k as f32 * 0.618_034).fract();
+                let (y, r) = (1.0 - 2.0 * u, (4.0 * u * (1.0 - u)).max(0.0).sqrt());
+                match k % 97 {
+                    0 => Vec3::NAN,
+                    1 => Vec3::ZERO,
+                    _ => Vec3::new(r * phi.sin(), y, -r * phi.cos()),
+                }
+            })
+            .collect();
+        for d in dirs.windows(4) {
+            let lanes = [0, 1, 2].map(|c| Vec4::from_array([d[0], d[1], d[2], d[3]].map(|v| v[c])));
+            assert_eq!(
+                env.index4(lanes),
+                [0, 1, 2, 3].map(|q| env.index(d[q])),
+                "{d:?}"
+            );
         }
         // About 2e-5 (h + w) of the directions fall that close to an edge.
         assert!(near_edge < 400, "{near_edge}");
