@@ -923,32 +923,45 @@ impl<'a> Tracer<'a> {
                 let k0 = start + i;
                 let sc = &mut *w.scratch;
                 let (o4, d4) = sc.lanes.load4(k0, g, shared);
-                let tried = guess;
+                let mut tried = guess;
                 let (sure, t4) = hull.leaves_by4(o4, d4, tried);
-                let t4 = t4.to_array();
-                let (mut t, mut facet) = ([0.0f32; 4], [0u32; 4]);
-                for q in 0..4 {
-                    if q >= g {
-                        (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
-                        continue;
-                    }
-                    (t[q], facet[q]) = if sure & (1 << q) != 0 {
-                        (t4[q].max(0.0), tried)
-                    } else {
-                        let lane = sc.lanes.lane[k0 + q];
-                        let at = learned_slot(&lane);
-                        let o = shared.unwrap_or(lane.o);
-                        match hull.exit_near(o, lane.d, sc.guesses.get(at, planes)) {
-                            Some((t, j)) => {
-                                sc.guesses.set(at, j);
-                                (t, j)
-                            }
-                            None => (f32::INFINITY, 0),
+                let mut t = t4.max(Vec4::ZERO).to_array();
+                let mut facet = [tried; 4];
+                // Lanes `tried` does not take: the first searches from its learned guess,
+                // then the four lanes are tried again against the facet it found (lanes
+                // that have drifted apart share it in pairs or threes).
+                let mut pending = ((1u32 << g) - 1) & !sure;
+                while pending != 0 {
+                    let q = pending.trailing_zeros() as usize;
+                    pending &= pending - 1;
+                    let lane = sc.lanes.lane[k0 + q];
+                    let at = learned_slot(&lane);
+                    let o = shared.unwrap_or(lane.o);
+                    (t[q], facet[q]) = match hull.exit_near(o, lane.d, sc.guesses.get(at, planes)) {
+                        Some((t, j)) => {
+                            sc.guesses.set(at, j);
+                            (t, j)
                         }
+                        None => (f32::INFINITY, 0),
                     };
-                    if t[q].is_finite() {
-                        guess = facet[q];
+                    if pending != 0 && t[q].is_finite() && facet[q] != tried {
+                        tried = facet[q];
+                        let (again, t4) = hull.leaves_by4(o4, d4, tried);
+                        let t4 = t4.max(Vec4::ZERO).to_array();
+                        let mut taken = again & pending;
+                        pending &= !taken;
+                        while taken != 0 {
+                            let r = taken.trailing_zeros() as usize;
+                            taken &= taken - 1;
+                            (t[r], facet[r]) = (t4[r], tried);
+                        }
                     }
+                }
+                for q in g..4 {
+                    (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
+                }
+                if let Some(q) = (0..g).rev().find(|&q| t[q].is_finite()) {
+                    guess = facet[q];
                 }
                 if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
                     self.bundle_lanes4(&st, k0, g, (o4, d4), (t, facet), &mut kept, w);
