@@ -307,6 +307,9 @@ pub struct Hull {
     /// `nbr[nbr_start[j]..nbr_start[j + 1]]`. See [`Hull::exit_near`].
     nbr: Vec<u32>,
     nbr_start: Vec<u32>,
+    /// The plane of each entry of `nbr`, n_x, n_y, n_z and d each in all four lanes, for
+    /// [`Hull::leaves_by4`] (loads, not shuffles).
+    nbr_plane: Vec<[Vec4; 4]>,
     /// The same neighbour planes four to a vector, (n_x, n_y, n_z, d) each, padded with
     /// planes no point comes near: `nbr4[nbr4_start[j]..nbr4_start[j + 1]]`.
     nbr4: Vec<[Vec4; 4]>,
@@ -357,6 +360,14 @@ impl Hull {
             }
             h.nbr_start.push(h.nbr.len() as u32);
         }
+        h.nbr_plane = h
+            .nbr
+            .iter()
+            .map(|&k| {
+                let (n, d) = h.by_index[k as usize];
+                [n.x, n.y, n.z, d].map(Vec4::splat)
+            })
+            .collect();
         h.nbr4_start.push(0);
         for j in 0..h.by_index.len() {
             let list = &h.nbr[h.nbr_start[j] as usize..h.nbr_start[j + 1] as usize];
@@ -455,15 +466,15 @@ impl Hull {
             - (Vec4::splat(n.x) * o[0] + Vec4::splat(n.y) * o[1] + Vec4::splat(n.z) * o[2]);
         let t = num / den;
         let (px, py, pz) = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]);
-        // The largest signed distance to a neighbouring plane, per lane.
-        let mut worst = Vec4::splat(f32::MIN);
+        // The largest signed distance to a neighbouring plane, per lane (two running
+        // maxima, so the chain of `max` is half as long).
+        let mut worst = [Vec4::splat(f32::MIN); 2];
         let range = self.nbr_start[j as usize] as usize..self.nbr_start[j as usize + 1] as usize;
-        for &k in &self.nbr[range] {
-            let (nk, dk) = self.by_index[k as usize];
-            let s = Vec4::splat(nk.x) * px + Vec4::splat(nk.y) * py + Vec4::splat(nk.z) * pz
-                - Vec4::splat(dk);
-            worst = worst.max(s);
+        for (i, [cx, cy, cz, cd]) in self.nbr_plane[range].iter().enumerate() {
+            let s = *cx * px + *cy * py + *cz * pz - *cd;
+            worst[i & 1] = worst[i & 1].max(s);
         }
+        let worst = worst[0].max(worst[1]);
         // A NaN distance (a degenerate lane) is not sure.
         let sure = den.cmpgt(Vec4::ZERO) & worst.cmple(Vec4::splat(-self.margin));
         (sure.bitmask(), t)
