@@ -350,14 +350,9 @@ impl Hull {
             .copied()
             .filter(|p| p.0 != Vec3::ZERO)
             .collect();
-        let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < tol;
         h.nbr_start.push(0);
-        for (j, &pj) in h.by_index.iter().enumerate() {
-            for (k, &pk) in h.by_index.iter().enumerate() {
-                if k != j && verts.iter().any(|&v| on(v, pj) && on(v, pk)) {
-                    h.nbr.push(k as u32);
-                }
-            }
+        for j in 0..h.by_index.len() {
+            h.nbr.extend(needed_neighbours(&h.by_index, &verts, j, tol));
             h.nbr_start.push(h.nbr.len() as u32);
         }
         h.nbr_plane = h
@@ -536,6 +531,63 @@ impl Hull {
         }
         self.exit_index(o, d)
     }
+}
+
+/// The planes [`Hull::exit_near`] must test for an exit point on facet `j` of `planes`
+/// (outward normal, offset) with polytope vertices `verts`: those of the facets that share
+/// an edge with `j`, whose planes bound its polygon, and of those that share only a vertex
+/// with it, the ones its polygon shrunk by `margin` comes within `margin` of (on the cuts
+/// here, none). A point on `j`'s plane behind every plane returned by `margin` is inside
+/// the shrunk polygon, so behind every touching plane by `margin` too, as if each had been
+/// tested (a third fewer planes to test on a brilliant).
+/// Where the shrunk polygon is not simply the edges moved in (a vertex with other than two
+/// edges, a degenerate corner, an edge that vanishes), every touching plane is returned.
+fn needed_neighbours(planes: &[(Vec3, f32)], verts: &[Vec3], j: usize, margin: f32) -> Vec<u32> {
+    let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < margin;
+    // The polygon's corners, once each.
+    let mut corners: Vec<Vec3> = Vec::new();
+    for &v in verts.iter().filter(|&&v| on(v, planes[j])) {
+        if corners.iter().all(|c| c.distance(v) >= margin) {
+            corners.push(v);
+        }
+    }
+    let shared = |k: usize| corners.iter().filter(|&&c| on(c, planes[k])).count();
+    let touching: Vec<usize> = (0..planes.len())
+        .filter(|&k| k != j && shared(k) > 0)
+        .collect();
+    let (edge, vertex): (Vec<usize>, Vec<usize>) = touching.iter().partition(|&&k| shared(k) >= 2);
+    let all = || touching.iter().map(|&k| k as u32).collect();
+    let f64s = |(n, d): (Vec3, f32)| (n.as_dvec3(), d as f64);
+    let (m, (nj, dj)) = (margin as f64, f64s(planes[j]));
+    let mut shrunk = Vec::with_capacity(corners.len());
+    for &c in &corners {
+        let at: Vec<usize> = edge.iter().copied().filter(|&k| on(c, planes[k])).collect();
+        let [a, b] = at[..] else {
+            return all();
+        };
+        let ((na, da), (nb, db)) = (f64s(planes[a]), f64s(planes[b]));
+        let rows = glam::DMat3::from_cols(nj, na, nb).transpose();
+        if rows.determinant().abs() < 1e-6 {
+            return all();
+        }
+        let p = rows.inverse() * glam::DVec3::new(dj, da - m, db - m);
+        // Still a corner of the shrunk polygon: behind every edge plane by the margin.
+        if edge.iter().any(|&e| {
+            let (ne, de) = f64s(planes[e]);
+            ne.dot(p) - de > -m * (1.0 - 1e-6)
+        }) {
+            return all();
+        }
+        shrunk.push(p);
+    }
+    let needed = |k: usize| {
+        let (nk, dk) = f64s(planes[k]);
+        shrunk.iter().any(|p| nk.dot(*p) - dk > -m)
+    };
+    let mut keep: Vec<usize> = edge;
+    keep.extend(vertex.into_iter().filter(|&k| needed(k)));
+    keep.sort_unstable();
+    keep.into_iter().map(|k| k as u32).collect()
 }
 
 /// Per-triangle data in BVH order.
@@ -1044,6 +1096,119 @@ pub fn extract_cancellable(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The exit search from a guess (one lane, and four lanes against one facet) is the
+    /// plain search over every plane, bit for bit, on cuts with many facets meeting at
+    /// their corners, for rays aimed anywhere and at points just inside each corner.
+    #[test]
+    fn exits_from_any_guess_are_the_full_search() {
+        use crate::shapes::{gem_mesh, Shape};
+        let shapes = [
+            Shape::Brilliant(Default::default()),
+            Shape::Emerald(Default::default()),
+            Shape::Oval(Default::default()),
+            Shape::Pear(Default::default()),
+            Shape::Marquise(Default::default()),
+            Shape::Cushion(Default::default()),
+            Shape::Princess(Default::default()),
+            Shape::Octahedron { radius: 1.0 },
+        ];
+        let t = Transform {
+            translation: Vec3::new(0.3, -0.2, 0.1),
+            rotation: glam::Quat::from_euler(glam::EulerRot::YXZ, 0.4, 0.3, -0.2),
+            scale: 1.3,
+        };
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut u = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for shape in shapes {
+            let m = gem_mesh(&shape).unwrap();
+            let hull = Hull::new(&m.planes, &m.positions, &t);
+            let verts: Vec<Vec3> = m
+                .positions
+                .iter()
+                .map(|&v| t.matrix().transform_point3(v))
+                .collect();
+            let centre = verts.iter().sum::<Vec3>() / verts.len() as f32;
+            let planes = hull.planes() as u32;
+            let (mut sure, mut rays) = (0, 0);
+            for k in 0..4000 {
+                // From inside (a point between the centre and a vertex), toward a random
+                // direction or just inside a corner.
+                let v = verts[k % verts.len()];
+                let o = centre + 0.9 * u() * (v - centre);
+                let aim = verts[(k * 7 + 3) % verts.len()];
+                let d4: [Vec3; 4] = std::array::from_fn(|q| {
+                    let d = if k % 2 == 0 {
+                        Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5)
+                    } else {
+                        aim + (centre - aim) * (1e-4 * (q as f32 + u())) - o
+                    };
+                    d.normalize()
+                });
+                let want: [Option<(f32, u32)>; 4] = d4.map(|d| hull.exit_index(o, d));
+                for (q, &d) in d4.iter().enumerate() {
+                    for guess in [0, (k as u32 * 13) % planes, want[q].map_or(0, |w| w.1)] {
+                        assert_eq!(hull.exit_near(o, d, guess), want[q], "{shape:?} {o} {d}");
+                    }
+                }
+                let lanes = |f: fn(Vec3) -> f32| Vec4::from_array(d4.map(f));
+                let dv = [lanes(|d| d.x), lanes(|d| d.y), lanes(|d| d.z)];
+                let ov = [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)];
+                for j in 0..planes {
+                    let (mask, tv) = hull.leaves_by4(ov, dv, j);
+                    for q in 0..4 {
+                        if mask & (1 << q) != 0 {
+                            sure += 1;
+                            assert_eq!(Some((tv[q].max(0.0), j)), want[q], "{shape:?} {o}");
+                        }
+                    }
+                }
+                rays += 4;
+            }
+            // The four-lane test is not vacuous: it takes most random rays (half the rays
+            // here; the other half aim within 1e-4 of a corner, where it may decline).
+            assert!(sure > rays / 4, "{shape:?}: {sure} of {rays}");
+        }
+    }
+
+    /// A facet's plane that shares only a corner with it is still tested where the facets
+    /// are nearly coplanar (a flat four-sided roof, whose opposite faces meet only at the
+    /// apex: there the apex is a degenerate corner and every touching plane is kept), and
+    /// not where they meet at a steep angle.
+    #[test]
+    fn corner_neighbours_are_tested_where_they_come_close() {
+        use crate::shapes::{convex_from_planes, Plane};
+        let roof = |slope: f64| {
+            let n = |x: f64, y: f64, z: f64| glam::DVec3::new(x, y, z).normalize();
+            let mut p = vec![Plane {
+                n: n(0.0, 0.0, -1.0),
+                d: 0.0,
+                facet: 0,
+            }];
+            for (i, (x, y)) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)]
+                .iter()
+                .enumerate()
+            {
+                let n = n(slope * x, slope * y, 1.0);
+                p.push(Plane {
+                    n,
+                    d: n.z * slope,
+                    facet: i as u32 + 1,
+                });
+            }
+            let m = convex_from_planes(&p).unwrap();
+            let planes: Vec<(Vec3, f32)> = p.iter().map(|p| (p.n.as_vec3(), p.d as f32)).collect();
+            // Roof face +x against its opposite face −x (index 2).
+            needed_neighbours(&planes, &m.positions, 1, 1e-4).contains(&2)
+        };
+        assert!(roof(1e-3), "a nearly flat roof's opposite face is tested");
+        assert!(!roof(1.0), "a steep roof's opposite face is not");
+    }
 
     /// The sphere test before an escape's traversal may only skip rays that meet nothing:
     /// every ray that hits one of a few scattered quads passes it, and most that miss fail it.
