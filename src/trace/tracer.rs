@@ -128,20 +128,22 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
     Some((t, prim.normal, prim.surface))
 }
 
-/// Directions are binned `GUESS_BINS` × `GUESS_BINS` (octahedral map) for the exit guess
-/// of a bundle's first lane.
-const GUESS_BINS: usize = 8;
-
-/// The bin of unit direction `d` on an octahedral map of `GUESS_BINS`² cells.
+/// The bin of unit direction `d` for the exit guesses: the cube face it points through
+/// (6), and on that face a 4 × 4 grid (edges at −1/2, 0 and 1/2 of the face's half-width),
+/// 96 bins found by comparisons alone (no division: the bin is on every guess's path).
 #[inline]
 fn direction_bin(d: Vec3) -> usize {
-    let a = d.x.abs() + d.y.abs() + d.z.abs();
-    let (mut u, mut v) = (d.x / a, d.y / a);
-    if d.z < 0.0 {
-        (u, v) = ((1.0 - v.abs()).copysign(u), (1.0 - u.abs()).copysign(v));
-    }
-    let cell = |x: f32| (((x + 1.0) * 0.5 * GUESS_BINS as f32) as usize).min(GUESS_BINS - 1);
-    cell(u) * GUESS_BINS + cell(v)
+    let a = d.abs();
+    let (face, u, v, m) = if a.x >= a.y && a.x >= a.z {
+        (usize::from(d.x < 0.0), d.y, d.z, a.x)
+    } else if a.y >= a.z {
+        (2 + usize::from(d.y < 0.0), d.x, d.z, a.y)
+    } else {
+        (4 + usize::from(d.z < 0.0), d.x, d.y, a.z)
+    };
+    let h = 0.5 * m;
+    let cell = |u: f32| usize::from(u >= -h) + usize::from(u >= 0.0) + usize::from(u >= h);
+    (face * 4 + cell(u)) * 4 + cell(v)
 }
 
 /// Per stone, facet a lane last reflected off (or its entry) and direction bin
