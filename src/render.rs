@@ -169,6 +169,9 @@ pub fn render_frame_passes(
             let mut id = Vec::with_capacity(rgba.capacity());
             let mut ids = Vec::with_capacity(spp as usize);
             let mut n = Counters::default();
+            // Tracing time by tile, not by sample (a clock read per sample was 1 % of a
+            // frame).
+            let tile_start = Instant::now();
             for y in y0..y1 {
                 for x in x0..x1 {
                     let pixel = y * width + x;
@@ -222,6 +225,7 @@ pub fn render_frame_passes(
                     id.push(majority(&mut ids) as f32);
                 }
             }
+            n.trace_ns += tile_start.elapsed().as_nanos() as u64;
             (hooks.on_tile)(&n);
             Some(TileOut {
                 rgba,

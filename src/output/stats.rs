@@ -34,7 +34,8 @@ pub struct Counters {
     /// ±inf, plus pixels whose sum over their samples, or whose RGB, overflowed to ±inf
     /// (each such pixel counts once). The key keeps its historical name.
     pub nan_samples: u64,
-    /// CPU nanoseconds spent tracing camera samples, summed over threads.
+    /// CPU nanoseconds spent tracing camera samples (the tiles' pixel loops), summed over
+    /// threads.
     pub trace_ns: u64,
     /// Of those, nanoseconds spent on the monochromatic rays that splits created: the
     /// time attributable to splitting.

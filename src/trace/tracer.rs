@@ -524,7 +524,6 @@ impl<'a> Tracer<'a> {
         scratch: &mut Scratch,
         n: &mut Counters,
     ) -> SampleValue {
-        let start = Instant::now();
         n.camera_rays += 1;
         scratch.white.clear();
         scratch.spectra.clear();
@@ -582,7 +581,6 @@ impl<'a> Tracer<'a> {
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
         }
-        w.n.trace_ns += start.elapsed().as_nanos() as u64;
         let mut out = w.out;
         if !out.xyz.is_finite() {
             w.n.nan_samples += 1;
