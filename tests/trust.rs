@@ -205,14 +205,15 @@ fn sigterm_stops_thousands_of_lights_and_shadow_samples_within_a_second() {
 
 #[test]
 fn a_piped_log_gets_timestamped_progress_lines_during_a_long_frame() {
-    // About 3 s of tracing with a progress line every second.
-    let seq = SEQ.replace("spp: 2", "spp: 600");
+    // About a second of tracing on two cores with a progress line every 0.1 s: a margin of
+    // ten for a faster tracer or machine (at 1 s, a faster tracer once outran it).
+    let seq = SEQ.replace("spp: 2", "spp: 1200");
     let (_d, file, out) = setup(&seq);
     let (code, err) = render(
         &file,
         &out,
         &["--frames", "0", "--resolution", "32x32"],
-        &[("GEMFIRE_PROGRESS_SECONDS", "1")],
+        &[("GEMFIRE_PROGRESS_SECONDS", "0.1")],
     );
     assert_eq!(code, 0, "{err}");
     let lines: Vec<&str> = err.lines().collect();
