@@ -315,7 +315,8 @@ pub struct Hull {
     nbr4: Vec<[Vec4; 4]>,
     nbr4_start: Vec<u32>,
     /// How far inside its facet an exit point must be for [`Hull::exit_near`] to trust
-    /// it: far above the rounding of the distances `exit` compares.
+    /// it: [`MARGIN`] times the hull's extent, far above the rounding of the distances
+    /// `exit` compares.
     margin: f32,
 }
 
@@ -344,7 +345,7 @@ impl Hull {
             .fold(0.0f32, |a, v| a.max(v.abs().max_element()))
             .max(world.iter().fold(0.0f32, |a, p| a.max(p.1.abs())));
         let tol = 1e-4 * (1.0 + extent);
-        h.margin = tol;
+        h.margin = MARGIN * (1.0 + extent);
         h.by_index = world
             .iter()
             .copied()
@@ -352,7 +353,8 @@ impl Hull {
             .collect();
         h.nbr_start.push(0);
         for j in 0..h.by_index.len() {
-            h.nbr.extend(needed_neighbours(&h.by_index, &verts, j, tol));
+            h.nbr
+                .extend(needed_neighbours(&h.by_index, &verts, j, tol, h.margin));
             h.nbr_start.push(h.nbr.len() as u32);
         }
         h.nbr_plane = h
@@ -542,12 +544,18 @@ impl Hull {
 /// tested (a third fewer planes to test on a brilliant).
 /// Where the shrunk polygon is not simply the edges moved in (a vertex with other than two
 /// edges, a degenerate corner, an edge that vanishes), every touching plane is returned.
-fn needed_neighbours(planes: &[(Vec3, f32)], verts: &[Vec3], j: usize, margin: f32) -> Vec<u32> {
-    let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < margin;
+fn needed_neighbours(
+    planes: &[(Vec3, f32)],
+    verts: &[Vec3],
+    j: usize,
+    tol: f32,
+    margin: f32,
+) -> Vec<u32> {
+    let on = |v: Vec3, (n, d): (Vec3, f32)| (n.dot(v) - d).abs() < tol;
     // The polygon's corners, once each.
     let mut corners: Vec<Vec3> = Vec::new();
     for &v in verts.iter().filter(|&&v| on(v, planes[j])) {
-        if corners.iter().all(|c| c.distance(v) >= margin) {
+        if corners.iter().all(|c| c.distance(v) >= tol) {
             corners.push(v);
         }
     }
@@ -589,6 +597,12 @@ fn needed_neighbours(planes: &[(Vec3, f32)], verts: &[Vec3], j: usize, margin: f
     keep.sort_unstable();
     keep.into_iter().map(|k| k as u32).collect()
 }
+
+/// The exit margin of a [`Hull`] per unit of its extent (1 + the largest coordinate or plane
+/// offset): about a hundred times the rounding of f32 distances at that scale. The exit
+/// test (`exits_from_any_guess_are_the_full_search`) fails at 1e-7 and passes at 1e-6;
+/// 1e-4 sent a fifth of the lanes that part from their bundle to the full search.
+const MARGIN: f32 = 1e-5;
 
 /// Per-triangle data in BVH order.
 #[derive(Clone, Copy, Debug)]
@@ -1136,17 +1150,22 @@ mod tests {
             let centre = verts.iter().sum::<Vec3>() / verts.len() as f32;
             let planes = hull.planes() as u32;
             let (mut sure, mut rays) = (0, 0);
-            for k in 0..4000 {
+            for k in 0..20000 {
                 // From inside (a point between the centre and a vertex), toward a random
                 // direction or just inside a corner.
                 let v = verts[k % verts.len()];
                 let o = centre + 0.9 * u() * (v - centre);
                 let aim = verts[(k * 7 + 3) % verts.len()];
+                let edge = aim.lerp(verts[(k * 11 + 5) % verts.len()], u());
                 let d4: [Vec3; 4] = std::array::from_fn(|q| {
-                    let d = if k % 2 == 0 {
-                        Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5)
-                    } else {
-                        aim + (centre - aim) * (1e-4 * (q as f32 + u())) - o
+                    // Offsets from 1e-6 to 1e-3 of the size: inside and outside the margin.
+                    let near = 10f32.powf(-6.0 + 3.0 * u()) * (q as f32 + u());
+                    let d = match k % 4 {
+                        0 | 2 => Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5),
+                        1 => aim + (centre - aim) * near - o,
+                        // Toward a point between two vertices (on an edge or across a
+                        // facet), just inside.
+                        _ => edge + (centre - edge) * near - o,
                     };
                     d.normalize()
                 });
@@ -1171,7 +1190,7 @@ mod tests {
                 rays += 4;
             }
             // The four-lane test is not vacuous: it takes most random rays (half the rays
-            // here; the other half aim within 1e-4 of a corner, where it may decline).
+            // here; the other half aim just inside corners and edges, where it may decline).
             assert!(sure > rays / 4, "{shape:?}: {sure} of {rays}");
         }
     }
@@ -1204,7 +1223,7 @@ mod tests {
             let m = convex_from_planes(&p).unwrap();
             let planes: Vec<(Vec3, f32)> = p.iter().map(|p| (p.n.as_vec3(), p.d as f32)).collect();
             // Roof face +x against its opposite face −x (index 2).
-            needed_neighbours(&planes, &m.positions, 1, 1e-4).contains(&2)
+            needed_neighbours(&planes, &m.positions, 1, 1e-4, 1e-4).contains(&2)
         };
         assert!(roof(1e-3), "a nearly flat roof's opposite face is tested");
         assert!(!roof(1.0), "a steep roof's opposite face is not");
