@@ -365,12 +365,12 @@ impl Lanes {
         self.consts.push(c);
     }
 
-    /// Origins and directions of the four lanes from `k`, as x, y and z vectors; the origin
-    /// is `shared` when the lanes still share it.
+    /// Origins and directions of the `g ≤ 4` lanes from `k`, as x, y and z vectors (the last
+    /// lane repeated to fill four); the origin is `shared` when the lanes still share it.
     #[inline]
-    fn load4(&self, k: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
-        let l = &self.lane[k..k + 4];
-        let four = [&l[0], &l[1], &l[2], &l[3]];
+    fn load4(&self, k: usize, g: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
+        let l = &self.lane[k..k + g];
+        let four = [&l[0], &l[1.min(g - 1)], &l[2.min(g - 1)], &l[g - 1]];
         let o = match shared {
             Some(o) => [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
             None => [
@@ -922,10 +922,11 @@ impl<'a> Tracer<'a> {
                 let g = (n - i).min(4);
                 let k0 = start + i;
                 let sc = &mut *w.scratch;
-                if g < 4 {
-                    // Fewer than four lanes: the scalar search from the facet of the lane
-                    // before (four neighbours to a step) and the scalar step cost less than
-                    // four-lane ones (one neighbour to a step, and lanes of nothing).
+                if g <= 2 {
+                    // One or two lanes: the scalar search from the facet of the lane before
+                    // (four neighbours to a step) and the scalar step cost less than a
+                    // four-lane step with lanes of nothing; three lanes take the four-lane
+                    // one.
                     for k in k0..k0 + g {
                         let lane = w.scratch.lanes.lane[k];
                         let o = shared.unwrap_or(lane.o);
@@ -938,7 +939,7 @@ impl<'a> Tracer<'a> {
                     }
                     continue;
                 }
-                let (o4, d4) = sc.lanes.load4(k0, shared);
+                let (o4, d4) = sc.lanes.load4(k0, g, shared);
                 let mut tried = guess;
                 let (sure, t4) = hull.leaves_by4(o4, d4, tried);
                 let mut t = t4.max(Vec4::ZERO).to_array();
@@ -946,7 +947,7 @@ impl<'a> Tracer<'a> {
                 // Lanes `tried` does not take: the first searches from its learned guess,
                 // then the four lanes are tried again against the facet it found (lanes
                 // that have drifted apart share it in pairs or threes).
-                let mut pending = 0b1111 & !sure;
+                let mut pending = ((1u32 << g) - 1) & !sure;
                 while pending != 0 {
                     let q = pending.trailing_zeros() as usize;
                     pending &= pending - 1;
@@ -973,13 +974,16 @@ impl<'a> Tracer<'a> {
                         }
                     }
                 }
-                if let Some(q) = (0..4).rev().find(|&q| t[q].is_finite()) {
+                for q in g..4 {
+                    (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
+                }
+                if let Some(q) = (0..g).rev().find(|&q| t[q].is_finite()) {
                     guess = facet[q];
                 }
-                if st.absorption.is_none() && t.iter().all(|t| t.is_finite()) {
-                    self.bundle_lanes4(&st, k0, (o4, d4), (t, facet), &mut kept, w);
+                if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
+                    self.bundle_lanes4(&st, k0, g, (o4, d4), (t, facet), &mut kept, w);
                 } else {
-                    for q in 0..4 {
+                    for q in 0..g {
                         self.bundle_lane(&st, k0 + q, (t[q], facet[q]), &mut kept, w);
                     }
                 }
@@ -1113,14 +1117,15 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    /// [`Tracer::bundle_lane`] for the four lanes from `k0`, with finite exit distances, in
-    /// a stone without absorption: the geometry, Snell and Fresnel four lanes at a time, with the scalar path's arithmetic operation for operation (so the
+    /// [`Tracer::bundle_lane`] for the `g ≤ 4` lanes from `k0`, with finite exit distances,
+    /// in a stone without absorption: the geometry, Snell and Fresnel four lanes at a time, with the scalar path's arithmetic operation for operation (so the
     /// same bits), then the children queued lane by lane in order.
     #[allow(clippy::too_many_arguments)]
     fn bundle_lanes4(
         &self,
         st: &Step,
         k0: usize,
+        g: usize,
         ([ox, oy, oz], [dx, dy, dz]): ([Vec4; 3], [Vec4; 3]),
         (t, facet): ([f32; 4], [u32; 4]),
         kept: &mut usize,
@@ -1137,7 +1142,7 @@ impl<'a> Tracer<'a> {
         let dn = dx * mx + dy * my + dz * mz;
         if dn.cmplt(Vec4::ZERO).any() {
             // Entering from inside (not met in a convex stone): the scalar path decides.
-            for q in 0..4 {
+            for q in 0..g {
                 self.bundle_lane(st, k0 + q, (t[q], facet[q]), kept, w);
             }
             return;
@@ -1149,7 +1154,7 @@ impl<'a> Tracer<'a> {
         let dd = dx * nx + dy * ny + dz * nz;
         let two_dd = Vec4::splat(2.0) * dd;
         let (rx, ry, rz) = (dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz);
-        let four = std::array::from_fn(|q| &l.lane[k0 + q]);
+        let four = std::array::from_fn(|q| &l.lane[k0 + q.min(g - 1)]);
         let weight = gather(four, |l| l.weight);
         let ior = |q: usize| l.consts[st.start + four[q].id as usize].ior;
         let eta = Vec4::new(ior(0), ior(1), ior(2), ior(3));
@@ -1189,7 +1194,7 @@ impl<'a> Tracer<'a> {
         let refr_w4 = weight * (one - f);
         // The cut-offs of `admit` as masks, counted the same way: the reflection of every
         // lane, the refraction of every lane that is not totally reflected.
-        let lanes = 0b1111u32;
+        let lanes = (1u32 << g) - 1;
         let tir = tir & lanes;
         let refracts = lanes & !tir;
         w.n.tir += tir.count_ones() as u64;
