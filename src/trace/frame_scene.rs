@@ -662,6 +662,20 @@ struct Without {
     emitters_only: bool,
 }
 
+impl Without {
+    /// The ray from `o` along `d`, unless the light spheres or the box show that it meets
+    /// nothing here: most rays leaving a stone miss everything else, and these tests say so
+    /// without a traversal.
+    #[inline]
+    fn may_meet(&self, o: Vec3, d: Vec3) -> Option<Ray> {
+        if !self.spheres.is_empty() && !may_meet(&self.spheres, o, d) {
+            return None;
+        }
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        (self.bounds.intersect_ray(&ray) != f32::INFINITY).then_some(ray)
+    }
+}
+
 /// At most this many surfaces get bounding spheres in a [`Without`].
 const MAX_SPHERES: usize = 16;
 
@@ -758,15 +772,7 @@ impl FrameScene {
             let p = self.prims[id];
             return Some((t, p.normal, p.surface));
         };
-        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
-        // Most rays leaving a stone miss everything else: a few sphere tests or one box
-        // test, not a traversal.
-        if !w.spheres.is_empty() && !may_meet(&w.spheres, o, d) {
-            return None;
-        }
-        if w.bounds.intersect_ray(&ray) == f32::INFINITY {
-            return None;
-        }
+        let ray = w.may_meet(o, d)?;
         let mut hit = RayHit::none();
         let tris = &w.tris;
         if w.bvh
@@ -787,11 +793,7 @@ impl FrameScene {
         let Some(Some(w)) = self.without.get(left as usize) else {
             return false;
         };
-        if !w.spheres.is_empty() && !may_meet(&w.spheres, o, d) {
-            return true;
-        }
-        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
-        w.bounds.intersect_ray(&ray) == f32::INFINITY
+        w.may_meet(o, d).is_none()
     }
 
     /// Whether a ray that has just refracted out of convex object `left` ends at its next

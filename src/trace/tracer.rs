@@ -1118,8 +1118,9 @@ impl<'a> Tracer<'a> {
     }
 
     /// [`Tracer::bundle_lane`] for the `g ≤ 4` lanes from `k0`, with finite exit distances,
-    /// in a stone without absorption: the geometry, Snell and Fresnel four lanes at a time, with the scalar path's arithmetic operation for operation (so the
-    /// same bits), then the children queued lane by lane in order.
+    /// in a stone without absorption: the geometry, Snell and Fresnel four lanes at a time,
+    /// with the scalar path's arithmetic operation for operation (so the same bits), then
+    /// the children queued lane by lane in order.
     #[allow(clippy::too_many_arguments)]
     fn bundle_lanes4(
         &self,
