@@ -26,6 +26,7 @@ use crate::spectral::colour::{cmf, xyz_smooth};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::spectrum::{Smooth, Spectrum};
 use crate::trace::environment::Environment;
+use crate::trace::fan::{Fan, FanHit};
 
 /// The wavelength range the stratum rays of a split cover, nm.
 pub const STRATA_NM: (f32, f32) = (380.0, 780.0);
@@ -660,6 +661,9 @@ struct Without {
     /// Whether every triangle left is an emitter's: a ray leaving the object then only
     /// meets a light or the sky, and spawns nothing.
     emitters_only: bool,
+    /// When every triangle left belongs to a flat fan (disk lights), the fans, which find
+    /// a hit without the traversal (see [`Fan`]); else empty.
+    fans: Vec<Fan>,
 }
 
 impl Without {
@@ -674,6 +678,46 @@ impl Without {
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
         (self.bounds.intersect_ray(&ray) != f32::INFINITY).then_some(ray)
     }
+
+    /// The closest hit (distance, triangle) among the fans, the traversal's, or `None` when
+    /// there are no fans or one of them is unsure.
+    #[inline]
+    fn fans_hit(&self, o: Vec3, d: Vec3) -> Option<Option<(f32, u32)>> {
+        if self.fans.is_empty() {
+            return None;
+        }
+        let mut best: Option<(f32, u32)> = None;
+        for f in &self.fans {
+            match f.hit(o, d) {
+                FanHit::Miss => {}
+                FanHit::Hit(t, id) => {
+                    if best.is_none_or(|(b, _)| t < b) {
+                        best = Some((t, id));
+                    }
+                }
+                FanHit::Unsure => return None,
+            }
+        }
+        Some(best)
+    }
+}
+
+/// The fans of `tris` (BVH order) by surface, if every surface's triangles are one.
+fn fans_of(tris: &[Triangle], prims: &[Prim], extent: f32) -> Vec<Fan> {
+    let mut ids: Vec<u32> = prims.iter().map(|p| p.surface).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    let fans: Option<Vec<Fan>> = ids
+        .iter()
+        .map(|&s| {
+            let (of, at): (Vec<Triangle>, Vec<u32>) = (0..tris.len())
+                .filter(|&i| prims[i].surface == s)
+                .map(|i| (tris[i], i as u32))
+                .unzip();
+            Fan::new(&of, &at, extent)
+        })
+        .collect();
+    fans.unwrap_or_default()
 }
 
 /// At most this many surfaces get bounding spheres in a [`Without`].
@@ -773,6 +817,12 @@ impl FrameScene {
             return Some((t, p.normal, p.surface));
         };
         let ray = w.may_meet(o, d)?;
+        if let Some(hit) = w.fans_hit(o, d) {
+            return hit.map(|(t, id)| {
+                let p = w.prims[id as usize];
+                (t, p.normal, p.surface)
+            });
+        }
         let mut hit = RayHit::none();
         let tris = &w.tris;
         if w.bvh
@@ -1035,6 +1085,12 @@ pub fn extract_cancellable(
         .collect();
     let mut without: Vec<Option<Without>> = (0..surfaces.len()).map(|_| None).collect();
     if convex.len() <= MAX_WITHOUT && tris.len() <= MAX_WITHOUT_TRIANGLES {
+        // The largest coordinate of the scene, which bounds the origins of rays leaving a
+        // stone (for the fans' rounding).
+        let extent = tris
+            .iter()
+            .flat_map(|t| [t.v0, t.v1, t.v2])
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()));
         for &x in &convex {
             let keep: Vec<usize> = (0..tris.len())
                 .filter(|&i| prims_in[i].surface != x)
@@ -1051,20 +1107,23 @@ pub fn extract_cancellable(
                 )
             });
             let surface: Vec<u32> = keep.iter().map(|&i| prims_in[i].surface).collect();
+            let in_order: Vec<Triangle> = b
+                .primitive_indices
+                .iter()
+                .map(|&i| sub[i as usize])
+                .collect();
+            let prims: Vec<Prim> = b
+                .primitive_indices
+                .iter()
+                .map(|&i| prims_in[keep[i as usize]])
+                .collect();
             without[x as usize] = Some(Without {
+                fans: fans_of(&in_order, &prims, extent),
                 emitters_only,
                 bounds: b.nodes[0].aabb,
                 spheres: surface_spheres(&sub, &surface),
-                tris: b
-                    .primitive_indices
-                    .iter()
-                    .map(|&i| RtTriangle::from(&sub[i as usize]))
-                    .collect(),
-                prims: b
-                    .primitive_indices
-                    .iter()
-                    .map(|&i| prims_in[keep[i as usize]])
-                    .collect(),
+                tris: in_order.iter().map(RtTriangle::from).collect(),
+                prims,
                 bvh: b,
             });
         }

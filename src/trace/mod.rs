@@ -6,6 +6,7 @@
 
 pub mod caustics;
 pub mod environment;
+pub mod fan;
 pub mod frame_scene;
 pub mod sampler;
 pub mod tracer;
