@@ -125,6 +125,27 @@ fn bundles_are_bit_identical_across_thread_counts() {
     assert_eq!(bits(&a), bits(&b));
 }
 
+/// The baseline's white rays find their exits from learned guesses and, leaving the stone,
+/// their next hit without it: the same frame (and events) as the full search and the whole
+/// BVH, on a brilliant under a rectangle and a disk light.
+#[test]
+fn the_baseline_matches_the_plain_search() {
+    let mut fast = util::scene(BRILLIANT);
+    fast.spec.tracer.dispersion = false;
+    let mut plain = util::scene(BRILLIANT);
+    plain.spec.tracer.dispersion = false;
+    plain.spec.tracer.per_ray = true;
+    let (a, ra) = render_one(&mut fast, 0, Hooks::none()).unwrap();
+    let (b, rb) = render_one(&mut plain, 0, Hooks::none()).unwrap();
+    assert_close(&a, &b, "baseline");
+    let (mut ca, mut cb) = (ra.counters, rb.counters);
+    for c in [&mut ca, &mut cb] {
+        c.trace_ns = 0;
+        c.split_ns = 0;
+    }
+    assert_eq!(ca, cb, "baseline: counters differ");
+}
+
 #[test]
 fn no_dispersion_never_splits_and_differs() {
     let mut on = util::scene(BRILLIANT);

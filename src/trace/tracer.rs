@@ -65,6 +65,12 @@ struct WhiteRay {
     /// The convex object the ray travels inside, or [`OUTSIDE`].
     inside: u32,
     throughput: Tp,
+    /// Inside a convex object, the facet the ray was reflected off ([`ENTERED`] if it came
+    /// in through one): the key of its exit guess ([`Guesses`]).
+    facet: u32,
+    /// The convex object the ray has just refracted out of, or [`OUTSIDE`]: its next hit
+    /// is found without that object ([`FrameScene::intersect_leaving`]).
+    left: u32,
 }
 
 /// A white ray's throughput: one number until something spectral (a mirror's or an
@@ -549,6 +555,8 @@ impl<'a> Tracer<'a> {
                 depth: 0,
                 inside: OUTSIDE,
                 throughput: Tp::Grey(1.0),
+                facet: ENTERED,
+                left: OUTSIDE,
             },
             &mut w,
             true,
@@ -629,7 +637,7 @@ impl<'a> Tracer<'a> {
     fn white_ray(&self, r: WhiteRay, w: &mut Walk, camera: bool) {
         let s = self.scene;
         w.n.rays += 1;
-        let Some((t, normal, surface)) = next_hit(s, r.o, r.d, r.inside) else {
+        let Some((t, normal, surface, facet)) = self.white_hit(&r, w) else {
             w.out.xyz += match (&s.environment, r.throughput) {
                 // XYZ(T · Σ c_k B_k) = M(T) c (linear in the texel's RGB).
                 (Some(env), Tp::Grey(k)) => k * (basis().white * env.rgb(r.d)),
@@ -741,22 +749,33 @@ impl<'a> Tracer<'a> {
                     return;
                 }
                 let eta = if entering { 1.0 / n_const } else { *n_const };
+                // What the children keep for their next hit: the facet reflected off inside
+                // a convex stone, the stone a refracted ray leaves.
+                let off = (facet, OUTSIDE);
+                let out = (
+                    ENTERED,
+                    if hull.is_some() && !entering {
+                        surface
+                    } else {
+                        OUTSIDE
+                    },
+                );
                 match refract(r.d, ns, eta) {
                     None => {
                         w.n.tir += 1;
-                        self.push_white(w, refl, tp);
+                        self.push_white_from(w, refl, tp, off);
                     }
                     Some((dt, _)) => {
                         let f = fresnel_dielectric(cos_i, eta);
                         let reflected = self.scaled(tp, f, w);
-                        self.push_white(w, refl, reflected);
+                        self.push_white_from(w, refl, reflected, off);
                         let b = Bounce {
                             d: dt,
                             inside: media.refracted,
                             ..refl
                         };
                         let refracted = self.scaled(tp, 1.0 - f, w);
-                        self.push_white(w, b, refracted);
+                        self.push_white_from(w, b, refracted, out);
                     }
                 }
             }
@@ -1301,6 +1320,12 @@ impl<'a> Tracer<'a> {
     /// throughput cut-off ends it.
     #[inline]
     fn push_white(&self, w: &mut Walk, b: Bounce, tp: Tp) {
+        self.push_white_from(w, b, tp, (ENTERED, OUTSIDE));
+    }
+
+    /// [`Tracer::push_white`] with the new ray's exit-guess facet and the convex object it
+    /// leaves ([`WhiteRay`]).
+    fn push_white_from(&self, w: &mut Walk, b: Bounce, tp: Tp, (facet, left): (u32, u32)) {
         let max = match tp {
             Tp::Grey(k) => k,
             // Past the depth limit the largest sample is not needed: `admit` cuts first.
@@ -1316,7 +1341,38 @@ impl<'a> Tracer<'a> {
             depth: b.depth + 1,
             inside: b.inside,
             throughput: tp,
+            facet,
+            left,
         });
+    }
+
+    /// A white ray's next hit (distance, outward normal, surface) and, inside a convex
+    /// stone, the facet it leaves by (else [`ENTERED`]): inside, the exit search from a
+    /// learned guess (the full search's answer, bit for bit); just out of a convex stone,
+    /// the scene without it; else (and on the per-ray reference path) the BVH.
+    #[inline]
+    fn white_hit(&self, r: &WhiteRay, w: &mut Walk) -> Option<(f32, Vec3, u32, u32)> {
+        let s = self.scene;
+        if self.settings.per_ray {
+            // The reference path: the full search and the whole BVH.
+            let (t, n, surface) = next_hit(s, r.o, r.d, r.inside)?;
+            return Some((t, n, surface, ENTERED));
+        }
+        if r.inside != OUTSIDE {
+            if let Some(h) = s.hull(r.inside) {
+                let key = Guesses::key(r.inside, r.facet, direction_bin(r.d));
+                let g = &mut w.scratch.guesses;
+                let (t, j) = h.exit_near(r.o, r.d, g.get(key, h.planes()))?;
+                g.set(key, j);
+                return Some((t, h.plane(j), r.inside, j));
+            }
+        }
+        let (t, n, surface) = if r.left != OUTSIDE {
+            s.intersect_leaving(r.left, r.o, r.d)?
+        } else {
+            next_hit(s, r.o, r.d, r.inside)?
+        };
+        Some((t, n, surface, ENTERED))
     }
 
     #[inline]
