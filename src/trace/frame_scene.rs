@@ -806,8 +806,9 @@ impl FrameScene {
         }
     }
 
-    /// [`FrameScene::intersect`] for a ray that has just refracted out of convex object
-    /// `left`: the same closest hit (the ray cannot meet `left` again), found without
+    /// [`FrameScene::intersect`] for a ray that has just left convex object `left`
+    /// (refracted out of it, or reflected off its outside): the same closest hit (moving
+    /// off a convex object, the ray cannot meet it again), found without
     /// `left`'s triangles when a BVH without them exists. Distance, normal and surface.
     #[inline]
     pub fn intersect_leaving(&self, left: u32, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {

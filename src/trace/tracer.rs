@@ -68,8 +68,9 @@ struct WhiteRay {
     /// Inside a convex object, the facet the ray was reflected off ([`ENTERED`] if it came
     /// in through one): the key of its exit guess ([`Guesses`]).
     facet: u32,
-    /// The convex object the ray has just refracted out of, or [`OUTSIDE`]: its next hit
-    /// is found without that object ([`FrameScene::intersect_leaving`]).
+    /// The convex object the ray has just left (refracted out of, or reflected off the
+    /// outside of), or [`OUTSIDE`]: its next hit is found without that object
+    /// ([`FrameScene::intersect_leaving`]).
     left: u32,
 }
 
@@ -749,17 +750,15 @@ impl<'a> Tracer<'a> {
                     return;
                 }
                 let eta = if entering { 1.0 / n_const } else { *n_const };
-                // What the children keep for their next hit: the facet reflected off inside
-                // a convex stone, the stone a refracted ray leaves.
-                let off = (facet, OUTSIDE);
-                let out = (
-                    ENTERED,
-                    if hull.is_some() && !entering {
-                        surface
-                    } else {
-                        OUTSIDE
-                    },
-                );
+                // What the children keep for their next hit: inside a convex stone, the
+                // facet reflected off; outside it, the stone (a ray moving off a convex
+                // stone, reflected or refracted, cannot meet it again).
+                let stone = if hull.is_some() { surface } else { OUTSIDE };
+                let (off, out) = if entering {
+                    ((ENTERED, stone), (ENTERED, OUTSIDE))
+                } else {
+                    ((facet, OUTSIDE), (ENTERED, stone))
+                };
                 match refract(r.d, ns, eta) {
                     None => {
                         w.n.tir += 1;
@@ -792,7 +791,13 @@ impl<'a> Tracer<'a> {
             *v *= fresnel_dielectric(h.cos_i, if h.entering { 1.0 / ni } else { ni });
         }
         let refl = self.spectral(refl, w);
-        self.push_white(
+        // Reflected off the outside of a convex stone, the ray cannot meet it again.
+        let left = if h.entering {
+            h.media.refracted
+        } else {
+            OUTSIDE
+        };
+        self.push_white_from(
             w,
             Bounce {
                 inside: h.media.reflected,
@@ -802,6 +807,7 @@ impl<'a> Tracer<'a> {
                 depth: h.depth,
             },
             refl,
+            (ENTERED, left),
         );
         // Refraction: stratum rays, then one line ray per distinct line.
         let s = self.scene;
