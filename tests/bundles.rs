@@ -146,6 +146,72 @@ fn the_baseline_matches_the_plain_search() {
     assert_eq!(ca, cb, "baseline: counters differ");
 }
 
+/// A ray from outside the one stone finds its hit from the stone's planes and the facet it
+/// enters, and the rest of the scene without the stone: the whole BVH's hit (distance,
+/// normal, surface) bit for bit, for rays at random and aimed within 1e-7 to 1e-3 of the
+/// stone's corners (its edges and vertices, where the planes' answer is unsure), from near
+/// and far, and for rays that start on the stone's surface.
+#[test]
+fn rays_from_outside_find_the_whole_bvhs_hit() {
+    use gemfire::scene::components::Gem;
+    use glam::Vec3;
+    let s = util::scene(BRILLIANT);
+    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 1.0);
+    let corners: Vec<Vec3> = s
+        .world
+        .query::<&Gem>()
+        .iter()
+        .flat_map(|g| g.mesh.positions.clone())
+        .collect();
+    assert!(corners.len() > 50);
+    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+    let mut u = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let (mut hits, mut stone) = (0, 0);
+    for i in 0..200_000u32 {
+        let dir = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::Y);
+        let o = match i % 4 {
+            0 | 1 => dir * 4.0,
+            2 => dir * (0.6 + u()),
+            // On the stone's surface, to within 1e-6.
+            _ => {
+                let c = corners[(u() * corners.len() as f32) as usize % corners.len()];
+                c * (1.0 + (u() - 0.5) * 2e-6)
+            }
+        };
+        let target = if i % 3 == 0 {
+            Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 1.4
+        } else {
+            let c = corners[(u() * corners.len() as f32) as usize % corners.len()];
+            let jitter = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5);
+            c + jitter * 10f32.powf(-7.0 + 4.0 * u())
+        };
+        let d = (target - o).normalize();
+        let want = fs.intersect(o, d).map(|(t, id)| {
+            let p = fs.prims[id];
+            (
+                t.to_bits(),
+                p.normal.to_array().map(f32::to_bits),
+                p.surface,
+            )
+        });
+        let got = fs
+            .intersect_outside(o, d)
+            .map(|(t, n, s)| (t.to_bits(), n.to_array().map(f32::to_bits), s));
+        assert_eq!(got, want, "ray {i} from {o} along {d}");
+        hits += usize::from(want.is_some());
+        stone += usize::from(want.is_some_and(|w| w.2 == 2));
+    }
+    assert!(
+        hits > 100_000 && stone > 80_000,
+        "{hits} hits, {stone} on the stone"
+    );
+}
+
 #[test]
 fn no_dispersion_never_splits_and_differs() {
     let mut on = util::scene(BRILLIANT);

@@ -164,11 +164,11 @@ impl Fan {
         })
     }
 
-    /// The closest triangle the ray from `o` along `d` meets, found as
+    /// The closest triangle the ray from `o` along `d` meets closer than `tmax`, found as
     /// `Bvh2::ray_traverse` with the triangle test `RtTriangle::intersect` would find it
     /// (the same candidates tested in the same way), or [`FanHit::Unsure`].
     #[inline]
-    pub fn hit(&self, o: Vec3, d: Vec3) -> FanHit {
+    pub fn hit(&self, o: Vec3, d: Vec3, tmax: f32) -> FanHit {
         let den = self.normal.dot(d);
         let len = d.length();
         let steep = den.abs() > MIN_COS * len;
@@ -181,8 +181,9 @@ impl Fan {
             return FanHit::Unsure;
         }
         let t = -height / den;
-        if t < 0.0 {
-            // Moving away from a plane every slice lies within `slack` of.
+        // Moving away from a plane every slice lies within `slack` of, or crossing it
+        // (to within that and the rounding of `t`) beyond `tmax`.
+        if t < 0.0 || t - (slack / den.abs() + 1e-6 * t) > tmax {
             return FanHit::Miss;
         }
         let q = o + t * d - self.centre;
@@ -200,7 +201,7 @@ impl Fan {
         let bins = self.bin_start.len() - 1;
         let bin = ((a * self.bins_per_rad) as usize).min(bins - 1);
         let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
-        let (mut best, mut at) = (f32::INFINITY, u32::MAX);
+        let (mut best, mut at) = (tmax, u32::MAX);
         let range = self.bin_start[bin] as usize..self.bin_start[bin + 1] as usize;
         for &k in &self.candidates[range] {
             let t = self.tris[k as usize].intersect(&ray);
@@ -324,7 +325,7 @@ mod tests {
             }
             n += 1;
             let want = brute(&rt, o, d);
-            match fan.hit(o, d) {
+            match fan.hit(o, d, f32::INFINITY) {
                 FanHit::Unsure => unsure += u32::from(i % 5 != 1),
                 FanHit::Miss => assert_eq!(want, None, "ray {i}"),
                 FanHit::Hit(t, id) => {
@@ -332,6 +333,13 @@ mod tests {
                     assert_eq!(t.to_bits(), wt.to_bits(), "ray {i}");
                     assert_eq!(id, 100 + wk, "ray {i}");
                     hits += 1;
+                    // Asked for hits closer than a limit: not one at or beyond it.
+                    assert_ne!(fan.hit(o, d, t), FanHit::Hit(t, id), "ray {i}");
+                    assert!(matches!(
+                        fan.hit(o, d, t * 0.999),
+                        FanHit::Miss | FanHit::Unsure
+                    ));
+                    assert_eq!(fan.hit(o, d, t * 1.001), FanHit::Hit(t, id), "ray {i}");
                 }
             }
         }

@@ -536,6 +536,96 @@ impl Hull {
     }
 }
 
+/// What a ray from outside meets of a [`Hull`] ([`Hull::enter`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Entry {
+    /// It enters through facet `j`, at this distance to `j`'s plane.
+    Enters(f32, u32),
+    /// It passes the hull by more than the margin.
+    Misses,
+    /// Too close to call (near an edge, or an origin near the surface or inside).
+    Unsure,
+}
+
+impl Hull {
+    /// What a ray from `o` along `d` meets of the hull, by its planes. The ray enters where
+    /// it crosses the last plane it moves in through (`t_in`), if that comes before the
+    /// first it moves out through (`t_out`). It surely does when the origin is outside by
+    /// [`margin`](Hull) and the entry point is inside the facet's polygon by as much (behind
+    /// every plane that bounds it, as in [`Hull::exit_near`]): then no other facet's
+    /// triangle can be met first whatever the rounding. It surely misses when even the
+    /// ray's closest approach stays outside those two planes by the margin.
+    #[inline]
+    pub fn enter(&self, o: Vec3, d: Vec3) -> Entry {
+        let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
+        let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
+        let (mut t_in, mut at_in) = (Vec4::splat(f32::NEG_INFINITY), Vec4::ZERO);
+        let (mut t_out, mut at_out) = (Vec4::splat(f32::INFINITY), Vec4::ZERO);
+        // The origin's largest height above a plane (outside it by how much).
+        let mut above = Vec4::splat(f32::NEG_INFINITY);
+        let mut index = Vec4::ZERO;
+        let planes = self
+            .nx
+            .iter()
+            .zip(&self.ny)
+            .zip(self.nz.iter().zip(&self.d));
+        for ((nx, ny), (nz, pd)) in planes {
+            let den = *nx * dx + *ny * dy + *nz * dz;
+            let num = *pd - (*nx * ox + *ny * oy + *nz * oz);
+            let t = num / den;
+            let later = den.cmplt(Vec4::ZERO) & t.cmpgt(t_in);
+            t_in = Vec4::select(later, t, t_in);
+            at_in = Vec4::select(later, index, at_in);
+            let sooner = den.cmpgt(Vec4::ZERO) & t.cmplt(t_out);
+            t_out = Vec4::select(sooner, t, t_out);
+            at_out = Vec4::select(sooner, index, at_out);
+            above = above.max(-num);
+            index += Vec4::ONE;
+        }
+        // (Written so that a NaN is unsure too.)
+        let outside = above.max_element() > self.margin;
+        if !outside {
+            return Entry::Unsure;
+        }
+        let pick = |t: Vec4, at: Vec4, better: fn(f32, f32) -> bool| {
+            let (b, a) = (t.to_array(), at.to_array());
+            let lane = (1..4).fold(0, |k, l| if better(b[l], b[k]) { l } else { k });
+            (b[lane], 4 * a[lane] as usize + lane)
+        };
+        let (t, j) = pick(t_in, at_in, |a, b| a > b);
+        let (t1, k) = pick(t_out, at_out, |a, b| a < b);
+        if !t.is_finite() || !t1.is_finite() {
+            // Parallel to every plane it would enter or leave by: left to the BVH.
+            return Entry::Unsure;
+        }
+        if t >= t1 {
+            // Between the two crossings the ray is outside plane `j` or `k`; at its closest
+            // it is outside both by (t − t1)·|n_j·d|·(n_k·d) / (|n_j·d| + n_k·d).
+            let (a, b) = (-self.by_index[j].0.dot(d), self.by_index[k].0.dot(d));
+            let gap = (t - t1) * a * b / (a + b);
+            return if gap > self.margin * d.length() {
+                Entry::Misses
+            } else {
+                Entry::Unsure
+            };
+        }
+        let ahead = t > 0.0;
+        if !ahead {
+            return Entry::Unsure;
+        }
+        let p = o + t * d;
+        let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
+        let near = Vec4::splat(-self.margin);
+        for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
+            let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
+            if s.cmpgt(near).any() {
+                return Entry::Unsure;
+            }
+        }
+        Entry::Enters(t, j as u32)
+    }
+}
+
 /// The planes [`Hull::exit_near`] must test for an exit point on facet `j` of `planes`
 /// (outward normal, offset) with polytope vertices `verts`: those of the facets that share
 /// an edge with `j`, whose planes bound its polygon, and of those that share only a vertex
@@ -642,6 +732,20 @@ pub struct FrameScene {
     pub bvh_seconds: f64,
     /// Per surface: for a convex dielectric, the scene without it (see [`Without`]).
     without: Vec<Option<Without>>,
+    /// When the frame has one convex stone, what finds a ray's entry into it by its planes
+    /// (see [`FrameScene::intersect_outside`]).
+    outside: Option<Outside>,
+}
+
+/// The one convex stone of a frame, for rays from outside: its bounding sphere and, per
+/// hull plane, its triangles (indices into [`FrameScene::prims`]).
+struct Outside {
+    stone: u32,
+    centre: Vec3,
+    /// Squared radius, with a margin.
+    r2: f32,
+    facet_start: Vec<u32>,
+    facet_tris: Vec<u32>,
 }
 
 /// The frame's triangles minus one convex object's, in their own BVH: a ray that has just
@@ -670,25 +774,26 @@ impl Without {
     /// The ray from `o` along `d`, unless the light spheres or the box show that it meets
     /// nothing here: most rays leaving a stone miss everything else, and these tests say so
     /// without a traversal.
+    /// Only hits closer than `tmax` are asked for.
     #[inline]
-    fn may_meet(&self, o: Vec3, d: Vec3) -> Option<Ray> {
+    fn may_meet(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<Ray> {
         if !self.spheres.is_empty() && !may_meet(&self.spheres, o, d) {
             return None;
         }
-        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, tmax);
         (self.bounds.intersect_ray(&ray) != f32::INFINITY).then_some(ray)
     }
 
-    /// The closest hit (distance, triangle) among the fans, the traversal's, or `None` when
-    /// there are no fans or one of them is unsure.
+    /// The closest hit (distance, triangle) closer than `tmax` among the fans, the
+    /// traversal's, or `None` when there are no fans or one of them is unsure.
     #[inline]
-    fn fans_hit(&self, o: Vec3, d: Vec3) -> Option<Option<(f32, u32)>> {
+    fn fans_hit(&self, o: Vec3, d: Vec3, tmax: f32) -> Option<Option<(f32, u32)>> {
         if self.fans.is_empty() {
             return None;
         }
         let mut best: Option<(f32, u32)> = None;
         for f in &self.fans {
-            match f.hit(o, d) {
+            match f.hit(o, d, tmax) {
                 FanHit::Miss => {}
                 FanHit::Hit(t, id) => {
                     if best.is_none_or(|(b, _)| t < b) {
@@ -700,6 +805,71 @@ impl Without {
         }
         Some(best)
     }
+}
+
+/// The [`Outside`] of convex stone `x`: each of its triangles (`tris`, `prims` in BVH
+/// order) under the hull plane it lies in; none if a triangle lies in no plane or in two.
+fn outside_of(
+    x: u32,
+    surfaces: &[Surface],
+    tris: &[RtTriangle],
+    prims: &[Prim],
+) -> Option<Outside> {
+    let Surface::Dielectric {
+        hull: Some(hull), ..
+    } = &surfaces[x as usize]
+    else {
+        return None;
+    };
+    let planes: Vec<(Vec3, f32)> = (0..hull.planes() as u32)
+        .map(|j| (hull.plane(j), hull.by_index[j as usize].1))
+        .collect();
+    let mut per: Vec<Vec<u32>> = vec![Vec::new(); planes.len()];
+    let mut corners: Vec<Vec3> = Vec::new();
+    for (i, (t, p)) in tris.iter().zip(prims).enumerate() {
+        if p.surface != x {
+            continue;
+        }
+        let (v0, e1, e2) = (Vec3::from(t.v0), Vec3::from(t.e1), Vec3::from(t.e2));
+        let v = [v0, v0 - e1, v0 + e2];
+        let scale = 1.0 + v.iter().fold(0.0f32, |m, v| m.max(v.abs().max_element()));
+        let on: Vec<usize> = (0..planes.len())
+            .filter(|&j| {
+                let (n, d) = planes[j];
+                n.dot(p.normal) > 0.999 && v.iter().all(|c| (n.dot(*c) - d).abs() < 1e-4 * scale)
+            })
+            .collect();
+        let [j] = on[..] else {
+            return None;
+        };
+        per[j].push(i as u32);
+        corners.extend(v);
+    }
+    if corners.is_empty() {
+        return None;
+    }
+    let (lo, hi) = corners.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| {
+        (lo.min(*v), hi.max(*v))
+    });
+    let centre = 0.5 * (lo + hi);
+    let r = corners
+        .iter()
+        .fold(0.0f32, |m, v| m.max(v.distance(centre)));
+    // A margin far above rounding: the sphere test must never miss the stone.
+    let r = r * 1.001 + 1e-4 * (1.0 + centre.abs().max_element());
+    let mut facet_start = vec![0u32];
+    let mut facet_tris = Vec::new();
+    for list in per {
+        facet_tris.extend(list);
+        facet_start.push(facet_tris.len() as u32);
+    }
+    Some(Outside {
+        stone: x,
+        centre,
+        r2: r * r,
+        facet_start,
+        facet_tris,
+    })
 }
 
 /// The fans of `tris` (BVH order) by surface, if every surface's triangles are one.
@@ -806,19 +976,84 @@ impl FrameScene {
         }
     }
 
+    /// [`FrameScene::intersect`] as distance, normal and surface, for a ray from outside
+    /// every convex stone. With one convex stone in the frame, the stone's part is found
+    /// from its planes ([`Hull::enter`]) and the triangles of the facet entered, the rest
+    /// in the scene without it ([`FrameScene::intersect_leaving`]): the BVH's answer (the
+    /// same triangle tests), with a camera ray's traversal of the whole BVH saved. Rays too
+    /// close to an edge or the origin's own surface to call traverse the BVH.
+    #[inline]
+    pub fn intersect_outside(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
+        let whole = || {
+            let (t, id) = self.intersect(o, d)?;
+            let p = self.prims[id];
+            Some((t, p.normal, p.surface))
+        };
+        let Some(x) = &self.outside else {
+            return whole();
+        };
+        let rest = |tmax| self.intersect_leaving_within(x.stone, o, d, tmax);
+        // The ray passes the stone's bounding sphere (or starts inside it)?
+        let oc = x.centre - o;
+        let b = oc.dot(d);
+        let (oc2, dd) = (oc.length_squared(), d.length_squared());
+        if oc2 > x.r2 && (b <= 0.0 || oc2 * dd - b * b > x.r2 * dd) {
+            return rest(f32::INFINITY);
+        }
+        let Some(hull) = self.hull(x.stone) else {
+            return whole();
+        };
+        let j = match hull.enter(o, d) {
+            Entry::Enters(_, j) => j,
+            Entry::Misses => return rest(f32::INFINITY),
+            Entry::Unsure => return whole(),
+        };
+        let ray = Ray::new(Vec3A::from(o), Vec3A::from(d), 0.0, f32::INFINITY);
+        let (mut t, mut at) = (f32::INFINITY, usize::MAX);
+        let range = x.facet_start[j as usize] as usize..x.facet_start[j as usize + 1] as usize;
+        for &id in &x.facet_tris[range] {
+            let tk = self.tris[id as usize].intersect(&ray);
+            if tk < t {
+                (t, at) = (tk, id as usize);
+            }
+        }
+        if at == usize::MAX {
+            // Through a crack between the facet's triangles: as the BVH sees it.
+            return whole();
+        }
+        // Anything else only if it is closer.
+        rest(t).or_else(|| {
+            let p = self.prims[at];
+            Some((t, p.normal, p.surface))
+        })
+    }
+
     /// [`FrameScene::intersect`] for a ray that has just left convex object `left`
     /// (refracted out of it, or reflected off its outside): the same closest hit (moving
     /// off a convex object, the ray cannot meet it again), found without
     /// `left`'s triangles when a BVH without them exists. Distance, normal and surface.
     #[inline]
     pub fn intersect_leaving(&self, left: u32, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
+        self.intersect_leaving_within(left, o, d, f32::INFINITY)
+    }
+
+    /// [`FrameScene::intersect_leaving`] for hits closer than `tmax` only (one at `tmax`
+    /// is not reported, as the traversal would not take it over a hit there).
+    #[inline]
+    fn intersect_leaving_within(
+        &self,
+        left: u32,
+        o: Vec3,
+        d: Vec3,
+        tmax: f32,
+    ) -> Option<(f32, Vec3, u32)> {
         let Some(Some(w)) = self.without.get(left as usize) else {
             let (t, id) = self.intersect(o, d)?;
             let p = self.prims[id];
-            return Some((t, p.normal, p.surface));
+            return (t < tmax).then_some((t, p.normal, p.surface));
         };
-        let ray = w.may_meet(o, d)?;
-        if let Some(hit) = w.fans_hit(o, d) {
+        let ray = w.may_meet(o, d, tmax)?;
+        if let Some(hit) = w.fans_hit(o, d, tmax) {
             return hit.map(|(t, id)| {
                 let p = w.prims[id as usize];
                 (t, p.normal, p.surface)
@@ -844,7 +1079,7 @@ impl FrameScene {
         let Some(Some(w)) = self.without.get(left as usize) else {
             return false;
         };
-        w.may_meet(o, d).is_none()
+        w.may_meet(o, d, f32::INFINITY).is_none()
     }
 
     /// Whether a ray that has just refracted out of convex object `left` ends at its next
@@ -1129,6 +1364,10 @@ pub fn extract_cancellable(
             });
         }
     }
+    let outside = match convex[..] {
+        [x] if without[x as usize].is_some() => outside_of(x, &surfaces, &rt, &prims),
+        _ => None,
+    };
     let bvh_seconds = start.elapsed().as_secs_f64();
 
     let cam = world
@@ -1166,6 +1405,7 @@ pub fn extract_cancellable(
         specular_bounds,
         bvh_seconds,
         without,
+        outside,
     })
 }
 

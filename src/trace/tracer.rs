@@ -1354,8 +1354,9 @@ impl<'a> Tracer<'a> {
 
     /// A white ray's next hit (distance, outward normal, surface) and, inside a convex
     /// stone, the facet it leaves by (else [`ENTERED`]): inside, the exit search from a
-    /// learned guess (the full search's answer, bit for bit); just out of a convex stone,
-    /// the scene without it; else (and on the per-ray reference path) the BVH.
+    /// learned guess (the full search's answer, bit for bit); just off a convex stone, the
+    /// scene without it; from outside, the stone's planes and the scene without it
+    /// ([`FrameScene::intersect_outside`]); on the per-ray reference path, the BVH.
     #[inline]
     fn white_hit(&self, r: &WhiteRay, w: &mut Walk) -> Option<(f32, Vec3, u32, u32)> {
         let s = self.scene;
@@ -1375,6 +1376,8 @@ impl<'a> Tracer<'a> {
         }
         let (t, n, surface) = if r.left != OUTSIDE {
             s.intersect_leaving(r.left, r.o, r.d)?
+        } else if r.inside == OUTSIDE {
+            s.intersect_outside(r.o, r.d)?
         } else {
             next_hit(s, r.o, r.d, r.inside)?
         };
