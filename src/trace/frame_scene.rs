@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use glam::{Vec3, Vec3A, Vec4};
+use glam::{BVec4A, Vec3, Vec3A, Vec4};
 use hecs::World;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
@@ -784,6 +784,55 @@ impl Without {
         (self.bounds.intersect_ray(&ray) != f32::INFINITY).then_some(ray)
     }
 
+    /// [`Without::may_meet`]'s early outs for four rays (x, y and z vectors): a bit per lane
+    /// that may meet something. Each lane's arithmetic is the scalar test's, operation for
+    /// operation (the same spheres in the same order, `Ray::new`'s safe inverse and
+    /// `Aabb::intersect_ray`'s slabs with the same minima and maxima), so the answers agree.
+    #[inline]
+    fn may_meet4(&self, [ox, oy, oz]: [Vec4; 3], [dx, dy, dz]: [Vec4; 3]) -> u32 {
+        let mut may = if self.spheres.is_empty() {
+            0b1111
+        } else {
+            let dd = dx * dx + dy * dy + dz * dz;
+            let mut any = BVec4A::splat(false);
+            for [cx, cy, cz, r2] in &self.spheres {
+                for k in 0..4 {
+                    let (x, y, z) = (
+                        Vec4::splat(cx[k]) - ox,
+                        Vec4::splat(cy[k]) - oy,
+                        Vec4::splat(cz[k]) - oz,
+                    );
+                    let b = x * dx + y * dy + z * dz;
+                    let oc2 = x * x + y * y + z * z;
+                    let r2 = Vec4::splat(r2[k]);
+                    let inside = oc2.cmple(r2);
+                    let ahead = b.cmpgt(Vec4::ZERO) & (oc2 * dd - b * b).cmple(r2 * dd);
+                    any |= inside | ahead;
+                }
+            }
+            any.bitmask()
+        };
+        if may == 0 {
+            return 0;
+        }
+        // Ray::new's safe inverse, then Aabb::intersect_ray.
+        let eps = Vec4::splat(f32::EPSILON);
+        let inv = |d: Vec4| Vec4::select(d.abs().cmple(eps), d.signum() / eps, Vec4::ONE / d);
+        let slab = |lo: f32, hi: f32, o: Vec4, inv: Vec4| {
+            let t1 = (Vec4::splat(lo) - o) * inv;
+            let t2 = (Vec4::splat(hi) - o) * inv;
+            (t1.min(t2), t1.max(t2))
+        };
+        let (lo, hi) = (self.bounds.min, self.bounds.max);
+        let (nx, fx) = slab(lo.x, hi.x, ox, inv(dx));
+        let (ny, fy) = slab(lo.y, hi.y, oy, inv(dy));
+        let (nz, fz) = slab(lo.z, hi.z, oz, inv(dz));
+        let near = nx.max(ny).max(nz);
+        let far = fx.min(fy).min(fz);
+        may &= (far.cmpge(near) & far.cmpge(Vec4::ZERO)).bitmask();
+        may
+    }
+
     /// The closest hit (distance, triangle) closer than `tmax` among the fans, the
     /// traversal's, or `None` when there are no fans or one of them is unsure.
     #[inline]
@@ -1071,15 +1120,17 @@ impl FrameScene {
         }
     }
 
-    /// Whether a ray that has just refracted out of convex object `left` surely meets
-    /// nothing: the early outs of [`FrameScene::intersect_leaving`] (light spheres, then the
-    /// box), without its traversal. `false` says only "maybe".
+    /// Which of four rays that have just refracted out of convex object `left` (origins and
+    /// directions as x, y and z vectors) surely meet nothing: a bit per lane, from the
+    /// early outs of [`FrameScene::intersect_leaving`] (light spheres, then the box) without
+    /// its traversal, each lane's answer theirs, operation for operation. A clear bit says
+    /// only "maybe".
     #[inline]
-    pub fn misses_all_leaving(&self, left: u32, o: Vec3, d: Vec3) -> bool {
+    pub fn misses_all_leaving4(&self, left: u32, o: [Vec4; 3], d: [Vec4; 3]) -> u32 {
         let Some(Some(w)) = self.without.get(left as usize) else {
-            return false;
+            return 0;
         };
-        w.may_meet(o, d, f32::INFINITY).is_none()
+        w.may_meet4(o, d) ^ 0b1111
     }
 
     /// Whether a ray that has just refracted out of convex object `left` ends at its next
@@ -1412,6 +1463,84 @@ pub fn extract_cancellable(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The four-lane early outs give each lane the scalar test's answer: for rays leaving a
+    /// brilliant under a rectangle and a disk light in every direction, and from anywhere
+    /// around the lights; and under one flat, unturned rectangle, whose box is far thinner
+    /// than its sphere (rays that pass the sphere and miss the box).
+    #[test]
+    fn the_four_lane_early_outs_are_the_scalar_ones() {
+        let lit = r#"lights: [(shape: Rect(width: 0.25, height: 0.25), emission: (spectrum: D65, strength: Radiance(60.0)),
+                      transform: (translation: (0.621, 1.7, 2.318)), target: (0.0, 0.0, 0.0)),
+                     (shape: Disk(radius: 1.6), emission: (spectrum: F11, strength: Radiance(1.0)),
+                      transform: (translation: (0.0, 3.0, 0.0)), target: (0.0, 0.0, 0.0))]"#;
+        let flat = r#"lights: [(shape: Rect(width: 2.0, height: 2.0), emission: (spectrum: D65, strength: Radiance(1.0)),
+                      transform: (translation: (0.0, 0.0, 1.5)))]"#;
+        for lights in [lit, flat] {
+            let text = format!(
+                r#"(name: "b", camera: (position: (0.0, 2.6, 1.75), target: (0.0, 0.0, 0.0)), {lights},
+                    gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))])"#
+            );
+            let spec = crate::scene::sequence::parse(&text, "<test>").unwrap();
+            let scene =
+                crate::scene::resolve::resolve(spec, "<test>", std::path::Path::new(".")).unwrap();
+            let fs = extract(&scene.world, &scene.background, 1.0);
+            let stone = fs.surfaces.len() as u32 - 1;
+            let w = fs.without[stone as usize]
+                .as_ref()
+                .expect("a scene without the stone");
+            let (mut may, mut boxed, mut all) = (0, 0, 0);
+            for i in 0..40_000u32 {
+                let u = |k: u32| crate::trace::sampler::radical_inverse2(i * 4 + k);
+                let v = |k: u32| ((i * 4 + k) as f32 * 0.618_034).fract();
+                let ray = |k: u32| {
+                    let (z, phi) = (1.0 - 2.0 * u(k), std::f32::consts::TAU * v(k));
+                    let r = (1.0 - z * z).max(0.0).sqrt();
+                    let d = Vec3::new(r * phi.cos(), z, r * phi.sin());
+                    if i % 2 == 0 {
+                        (d * 0.4, d.lerp(Vec3::Y, 0.3 * v(k + 1)).normalize())
+                    } else {
+                        let o = Vec3::new(u(k + 1), v(k + 2), u(k + 3)) * 8.0 - Vec3::splat(4.0);
+                        (o, d)
+                    }
+                };
+                let rays: [(Vec3, Vec3); 4] = std::array::from_fn(|k| ray(k as u32));
+                let v4 = |f: fn(Vec3) -> f32, at: fn(&(Vec3, Vec3)) -> Vec3| {
+                    Vec4::from_array(rays.map(|r| f(at(&r))))
+                };
+                let o = [
+                    v4(|p| p.x, |r| r.0),
+                    v4(|p| p.y, |r| r.0),
+                    v4(|p| p.z, |r| r.0),
+                ];
+                let d = [
+                    v4(|p| p.x, |r| r.1),
+                    v4(|p| p.y, |r| r.1),
+                    v4(|p| p.z, |r| r.1),
+                ];
+                let four = w.may_meet4(o, d);
+                assert_eq!(fs.misses_all_leaving4(stone, o, d), four ^ 0b1111);
+                for (k, (o, d)) in rays.iter().enumerate() {
+                    let one = w.may_meet(*o, *d, f32::INFINITY).is_some();
+                    assert_eq!(
+                        four & (1 << k) != 0,
+                        one,
+                        "ray {i}, lane {k}: {o} along {d}"
+                    );
+                    may += u32::from(one);
+                    boxed += u32::from(!one && may_meet(&w.spheres, *o, *d));
+                    all += 1;
+                }
+            }
+            assert!(
+                may > 1000 && may < all / 2,
+                "{may} of {all} may meet a light"
+            );
+            if lights == flat {
+                assert!(boxed > 1000, "{boxed} pass the sphere and miss the box");
+            }
+        }
+    }
 
     /// The exit search from a guess (one lane, and four lanes against one facet) is the
     /// plain search over every plane, bit for bit, on cuts with many facets meeting at

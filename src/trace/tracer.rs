@@ -1214,7 +1214,8 @@ impl<'a> Tracer<'a> {
         let refl_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
         let refl_d = [rx, ry, rz].map(|v| v.to_array());
         let (ex, ey, ez) = side(tx * nx + ty * ny + tz * nz);
-        let refr_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
+        let refr_o4 = [px + ex, py + ey, pz + ez];
+        let refr_o = refr_o4.map(|v| v.to_array());
         let refr_d = [tx, ty, tz].map(|v| v.to_array());
         let refl_w4 = Vec4::select(tir_mask, weight, weight * f);
         let refr_w4 = weight * (one - f);
@@ -1248,6 +1249,13 @@ impl<'a> Tracer<'a> {
                 sky_texel = Some(env.index4([pick(tx), pick(ty), pick(tz)]));
             }
         }
+        // Into a lights-only scene, the lanes the early outs show meet nothing, four at once.
+        let missing = if st.ends && leave != 0 {
+            self.scene
+                .misses_all_leaving4(st.inside, refr_o4, [tx, ty, tz])
+        } else {
+            0
+        };
         // Lanes that leave first (their ids and constants are read before any slot is
         // reused), then the kept ones compacted in order.
         let mut m = leave;
@@ -1258,7 +1266,7 @@ impl<'a> Tracer<'a> {
             let id = l.lane[k0 + q].id;
             let c = l.consts[st.start + id as usize];
             let (o, d) = (lane(&refr_o, q), lane(&refr_d, q));
-            if st.ends && self.scene.misses_all_leaving(st.inside, o, d) {
+            if missing & (1 << q) != 0 {
                 // What `mono_ray` does for a ray that meets nothing, with the same arithmetic.
                 w.n.rays += 1;
                 w.n.mono_casts += 1;
