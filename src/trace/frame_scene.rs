@@ -400,22 +400,16 @@ impl Hull {
     /// [`Hull::exit`] with the facet as a plane index (see [`Hull::plane`]).
     #[inline]
     pub fn exit_index(&self, o: Vec3, d: Vec3) -> Option<(f32, u32)> {
-        let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
-        let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
+        let ([dx, dy, dz], [ox, oy, oz]) = (splat3(d), splat3(o));
         let inf = Vec4::splat(f32::INFINITY);
         // Two independent accumulators halve the loop-carried select chain.
         let (mut best0, mut best1) = (inf, inf);
         // Chunk index per lane, as floats (exact for any realistic plane count).
         let (mut at0, mut at1) = (Vec4::ZERO, Vec4::ZERO);
         let mut index = Vec4::ZERO;
-        let planes = self
-            .nx
-            .iter()
-            .zip(&self.ny)
-            .zip(self.nz.iter().zip(&self.d));
-        for (k, ((nx, ny), (nz, pd))) in planes.enumerate() {
-            let den = *nx * dx + *ny * dy + *nz * dz;
-            let num = *pd - (*nx * ox + *ny * oy + *nz * oz);
+        for (k, [nx, ny, nz, pd]) in self.groups().enumerate() {
+            let den = nx * dx + ny * dy + nz * dz;
+            let num = pd - (nx * ox + ny * oy + nz * oz);
             let t = Vec4::select(den.cmpgt(Vec4::ZERO), num / den, inf);
             if k.is_multiple_of(2) {
                 let closer = t.cmplt(best0);
@@ -438,6 +432,16 @@ impl Hull {
         }
         let i = a[lane] as usize;
         Some((b[lane].max(0.0), (4 * i + lane) as u32))
+    }
+
+    /// The planes four at a time: normals' x, y and z, and offsets.
+    #[inline]
+    fn groups(&self) -> impl Iterator<Item = [Vec4; 4]> + '_ {
+        self.nx
+            .iter()
+            .zip(&self.ny)
+            .zip(self.nz.iter().zip(&self.d))
+            .map(|((x, y), (z, d))| [*x, *y, *z, *d])
     }
 
     /// The number of planes [`Hull::exit_index`] numbers.
@@ -500,15 +504,7 @@ impl Hull {
             let num = pd - (n.x * o.x + n.y * o.y + n.z * o.z);
             let t = num / den;
             let p = o + t * d;
-            // Fast path, four neighbours at a time: every one clearly behind `p`.
-            let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
-            let near = Vec4::splat(-self.margin);
-            let mut flags = 0;
-            for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
-                let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
-                flags |= s.cmpgt(near).bitmask();
-            }
-            if flags == 0 {
+            if self.well_inside(j, p) {
                 return Some((t.max(0.0), j as u32));
             }
             let (mut worst, mut at) = (-self.margin, usize::MAX);
@@ -557,21 +553,15 @@ impl Hull {
     /// ray's closest approach stays outside those two planes by the margin.
     #[inline]
     pub fn enter(&self, o: Vec3, d: Vec3) -> Entry {
-        let (dx, dy, dz) = (Vec4::splat(d.x), Vec4::splat(d.y), Vec4::splat(d.z));
-        let (ox, oy, oz) = (Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z));
+        let ([dx, dy, dz], [ox, oy, oz]) = (splat3(d), splat3(o));
         let (mut t_in, mut at_in) = (Vec4::splat(f32::NEG_INFINITY), Vec4::ZERO);
         let (mut t_out, mut at_out) = (Vec4::splat(f32::INFINITY), Vec4::ZERO);
         // The origin's largest height above a plane (outside it by how much).
         let mut above = Vec4::splat(f32::NEG_INFINITY);
         let mut index = Vec4::ZERO;
-        let planes = self
-            .nx
-            .iter()
-            .zip(&self.ny)
-            .zip(self.nz.iter().zip(&self.d));
-        for ((nx, ny), (nz, pd)) in planes {
-            let den = *nx * dx + *ny * dy + *nz * dz;
-            let num = *pd - (*nx * ox + *ny * oy + *nz * oz);
+        for [nx, ny, nz, pd] in self.groups() {
+            let den = nx * dx + ny * dy + nz * dz;
+            let num = pd - (nx * ox + ny * oy + nz * oz);
             let t = num / den;
             let later = den.cmplt(Vec4::ZERO) & t.cmpgt(t_in);
             t_in = Vec4::select(later, t, t_in);
@@ -613,16 +603,25 @@ impl Hull {
         if !ahead {
             return Entry::Unsure;
         }
-        let p = o + t * d;
-        let (px, py, pz) = (Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z));
-        let near = Vec4::splat(-self.margin);
-        for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
-            let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
-            if s.cmpgt(near).any() {
-                return Entry::Unsure;
-            }
+        if !self.well_inside(j, o + t * d) {
+            return Entry::Unsure;
         }
         Entry::Enters(t, j as u32)
+    }
+
+    /// Whether point `p` (on facet `j`'s plane) is behind every plane that bounds `j`'s
+    /// polygon by [`margin`](Hull), four neighbours at a time: the fast path of
+    /// [`Hull::exit_near`] and [`Hull::enter`].
+    #[inline]
+    fn well_inside(&self, j: usize, p: Vec3) -> bool {
+        let [px, py, pz] = splat3(p);
+        let near = Vec4::splat(-self.margin);
+        let mut flags = 0;
+        for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
+            let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
+            flags |= s.cmpgt(near).bitmask();
+        }
+        flags == 0
     }
 }
 
@@ -937,6 +936,12 @@ fn fans_of(tris: &[Triangle], prims: &[Prim], extent: f32) -> Vec<Fan> {
         })
         .collect();
     fans.unwrap_or_default()
+}
+
+/// `v`'s coordinates, each in all four lanes.
+#[inline(always)]
+fn splat3(v: Vec3) -> [Vec4; 3] {
+    [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)]
 }
 
 /// At most this many surfaces get bounding spheres in a [`Without`].
