@@ -1289,6 +1289,22 @@ impl<'a> Tracer<'a> {
             };
             self.leave_bundle(st, id, out, w);
         }
+        if keep == 0b1111 {
+            // All four stay (the common case): a fixed loop of four.
+            let l = &mut w.scratch.lanes;
+            for q in 0..4 {
+                l.keep(
+                    k0 + q,
+                    *kept + q,
+                    lane(&refl_o, q),
+                    lane(&refl_d, q),
+                    refl_w[q],
+                    facet[q],
+                );
+            }
+            *kept += 4;
+            return;
+        }
         let mut m = keep;
         while m != 0 {
             let q = m.trailing_zeros() as usize;
