@@ -1159,12 +1159,18 @@ impl<'a> Tracer<'a> {
     ) {
         let l = &w.scratch.lanes;
         let t = Vec4::from_array(t);
-        let normal = facet.map(|f| st.hull.plane(f));
-        let (mx, my, mz) = (
-            Vec4::from_array(normal.map(|n| n.x)),
-            Vec4::from_array(normal.map(|n| n.y)),
-            Vec4::from_array(normal.map(|n| n.z)),
-        );
+        let (mx, my, mz) = if facet.iter().all(|&f| f == facet[0]) {
+            // One facet for all four (the common case): its normal in every lane.
+            let n = st.hull.plane(facet[0]);
+            (Vec4::splat(n.x), Vec4::splat(n.y), Vec4::splat(n.z))
+        } else {
+            let normal = facet.map(|f| st.hull.plane(f));
+            (
+                Vec4::from_array(normal.map(|n| n.x)),
+                Vec4::from_array(normal.map(|n| n.y)),
+                Vec4::from_array(normal.map(|n| n.z)),
+            )
+        };
         let dn = dx * mx + dy * my + dz * mz;
         if dn.cmplt(Vec4::ZERO).any() {
             // Entering from inside (not met in a convex stone): the scalar path decides.
