@@ -470,13 +470,19 @@ impl Hull {
         let (px, py, pz) = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]);
         // The largest signed distance to a neighbouring plane, per lane (two running
         // maxima, so the chain of `max` is half as long).
-        let mut worst = [Vec4::splat(f32::MIN); 2];
         let range = self.nbr_start[j as usize] as usize..self.nbr_start[j as usize + 1] as usize;
-        for (i, [cx, cy, cz, cd]) in self.nbr_plane[range].iter().enumerate() {
-            let s = *cx * px + *cy * py + *cz * pz - *cd;
-            worst[i & 1] = worst[i & 1].max(s);
+        let s = |[cx, cy, cz, cd]: &[Vec4; 4]| *cx * px + *cy * py + *cz * pz - *cd;
+        // Even neighbours into one maximum, odd into the other.
+        let (mut even, mut odd) = (Vec4::splat(f32::MIN), Vec4::splat(f32::MIN));
+        let mut pairs = self.nbr_plane[range].chunks_exact(2);
+        for pair in &mut pairs {
+            even = even.max(s(&pair[0]));
+            odd = odd.max(s(&pair[1]));
         }
-        let worst = worst[0].max(worst[1]);
+        if let [last] = pairs.remainder() {
+            even = even.max(s(last));
+        }
+        let worst = even.max(odd);
         // A NaN distance (a degenerate lane) is not sure.
         let sure = den.cmpgt(Vec4::ZERO) & worst.cmple(Vec4::splat(-self.margin));
         (sure.bitmask(), t)
