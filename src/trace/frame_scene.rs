@@ -80,6 +80,9 @@ pub struct Emission {
     /// XYZ of the whole emission (smooth part and lines): what a white ray of grey
     /// throughput 1 sees of it.
     pub xyz: Vec3,
+    /// Whether it emits nothing (a black background): every product with it is zero, so
+    /// a white ray that sees it need not weigh its spectrum.
+    pub dark: bool,
 }
 
 /// One spectral line of an emission.
@@ -123,6 +126,7 @@ impl Emission {
             }
         }
         Emission {
+            dark: s.smooth.is_zero() && own.iter().all(|l| !(l.weight > 0.0)),
             smooth: s.smooth,
             lines: own,
             xyz,

@@ -1730,6 +1730,10 @@ struct SplitAt {
 /// each of the emission's own lines weighted by the throughput at its wavelength (Eq. 7).
 #[inline]
 fn white_emission(e: &Emission, tp: &Smooth) -> Vec3 {
+    if e.dark {
+        // What the products below give: zero (the throughput is finite and never negative).
+        return Vec3::ZERO;
+    }
     let mut v = xyz_smooth_product(tp, &e.smooth);
     for l in &e.lines {
         if l.weight > 0.0 {
