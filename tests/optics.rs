@@ -1,10 +1,12 @@
 //! Fresnel against tests/data/oracle_fresnel.csv and prism deviation against
 //! tests/data/oracle_prism_min_deviation.csv (both float64, independent scripts).
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 use gemfire::spectral::dispersion::preset;
-use gemfire::spectral::optics::{critical_angle, fresnel_dielectric, reflect, refract};
+use gemfire::spectral::optics::{
+    critical_angle, fresnel_dielectric, fresnel_dielectric4, reflect, refract,
+};
 
 use crate::util::{close, col, oracle};
 
@@ -131,6 +133,25 @@ fn a_diamond_prism_under_48_degrees_transmits_and_at_60_reflects_totally() {
             let theta: f32 = r[col(&h, "theta_in_at_min_deg")].parse().unwrap();
             let got = prism_deviation(n, apex, theta).unwrap();
             close(got as f64, want.parse().unwrap(), 0.01, "diamond deviation");
+        }
+    }
+}
+
+/// The four-lane Fresnel reflectance the bundles use gives each lane the scalar function's
+/// bits, across incidence (including grazing and past the clamp) and relative indices both
+/// sides of 1 (including total internal reflection).
+#[test]
+fn four_lane_fresnel_is_the_scalar_one_bit_for_bit() {
+    for i in 0..2000 {
+        let cos = -0.1 + 1.2 * i as f32 / 1999.0;
+        let etas = Vec4::new(0.4, 0.7 + cos * 0.01, 1.0 / 2.42, 2.42);
+        let f = fresnel_dielectric4(Vec4::splat(cos), etas).to_array();
+        for (k, eta) in etas.to_array().into_iter().enumerate() {
+            assert_eq!(
+                f[k].to_bits(),
+                fresnel_dielectric(cos, eta).to_bits(),
+                "cos {cos}, eta {eta}"
+            );
         }
     }
 }

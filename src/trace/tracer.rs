@@ -49,7 +49,7 @@ use crate::output::stats::Counters;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
 use crate::spectral::colour::{cmf, xyz_smooth_product};
 use crate::spectral::dispersion::IndexModel;
-use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
+use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
 use crate::spectral::spectrum::Smooth;
 use crate::trace::caustics::{mean_visible, PhotonMap};
 use crate::trace::environment::{basis, Environment};
@@ -1199,13 +1199,7 @@ impl<'a> Tracer<'a> {
         let cos_t = (one - sin2_t).sqrt();
         let kk = eta * cos_i - cos_t;
         let (tx, ty, tz) = (eta * dx + kk * nx, eta * dy + kk * ny, eta * dz + kk * nz);
-        // fresnel_dielectric(cos_i, eta)
-        let c = cos_i.clamp(Vec4::ZERO, one);
-        let s2 = eta * eta * (one - c * c);
-        let ct = (one - s2).sqrt();
-        let rs = (eta * c - ct) / (eta * c + ct);
-        let rp = (c - eta * ct) / (c + eta * ct);
-        let f = Vec4::select(s2.cmpge(one), one, Vec4::splat(0.5) * (rs * rs + rp * rp));
+        let f = fresnel_dielectric4(cos_i, eta);
         // Bounce::origin for both children.
         let eps = Vec4::splat(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
         let side = |ddot: Vec4| {
