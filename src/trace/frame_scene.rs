@@ -126,7 +126,7 @@ impl Emission {
             }
         }
         Emission {
-            dark: s.smooth.is_zero() && own.iter().all(|l| !(l.weight > 0.0)),
+            dark: s.smooth.is_zero() && !own.iter().any(|l| l.weight > 0.0),
             smooth: s.smooth,
             lines: own,
             xyz,
