@@ -42,7 +42,7 @@ use std::io::{BufReader, Seek};
 use std::path::Path;
 use std::sync::OnceLock;
 
-use glam::{Mat3, Vec3, Vec4};
+use glam::{Mat3, Vec3, Vec3A, Vec4};
 
 use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
 use crate::scene::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
@@ -87,8 +87,9 @@ pub struct Basis {
     /// B_r, B_g, B_b.
     pub spectra: [Smooth; 3],
     /// `W_i · B_k(λ_i)` per grid sample i: the XYZ of a smooth T times B_k is
-    /// `Σ_i T_i · weighted[i][k]`.
-    weighted: Vec<[Vec3; 3]>,
+    /// `Σ_i T_i · weighted[i][k]` (as SIMD vectors: the same per-component products and
+    /// sums, a third of the instructions).
+    weighted: Vec<[Vec3A; 3]>,
     /// M(1): the XYZ of `spectrum(c)` is `white · c`.
     pub white: Mat3,
 }
@@ -113,7 +114,7 @@ pub fn basis() -> &'static Basis {
         });
         let w = smooth_weights();
         let weighted = (0..N_SAMPLES)
-            .map(|i| std::array::from_fn(|k| spectra[k].0[i] * w[i]))
+            .map(|i| std::array::from_fn(|k| Vec3A::from(spectra[k].0[i] * w[i])))
             .collect();
         let mut b = Basis {
             spectra,
@@ -190,13 +191,13 @@ impl Basis {
     /// M(T): the XYZ of `T · spectrum(c)` is `M(T) · c`. Its column k is `XYZ(T · B_k)`.
     #[inline]
     pub fn xyz_matrix(&self, t: &Smooth) -> Mat3 {
-        let mut cols = [Vec3::ZERO; 3];
+        let mut cols = [Vec3A::ZERO; 3];
         for (ti, wk) in t.0.iter().zip(&self.weighted) {
             cols[0] += *ti * wk[0];
             cols[1] += *ti * wk[1];
             cols[2] += *ti * wk[2];
         }
-        Mat3::from_cols(cols[0], cols[1], cols[2])
+        Mat3::from_cols(cols[0].into(), cols[1].into(), cols[2].into())
     }
 }
 
