@@ -26,8 +26,8 @@ const BINS_PER_SLICE: usize = 4;
 const ROUNDING: f32 = 1e-5;
 /// Rays closer than this (cosine) to the fan's plane are left to the BVH.
 const MIN_COS: f32 = 0.02;
-/// Twice the largest error of [`atan2`] in f32, radians (the polynomial's is 1e-5; the test
-/// sees 1.1e-5 with rounding).
+/// A bound on [`atan2`]'s error in f32 with room to spare, radians: the polynomial's own is
+/// 1e-5, rounding adds about 1e-6, and the test holds it to half of this.
 const ATAN_ERROR: f32 = 3e-5;
 
 /// What a ray meets of a fan.
