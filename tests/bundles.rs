@@ -164,13 +164,9 @@ fn rays_from_outside_find_the_whole_bvhs_hit() {
         .flat_map(|g| g.mesh.positions.clone())
         .collect();
     assert!(corners.len() > 50);
-    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
-    let mut u = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 40) as f32 / (1u64 << 24) as f32
-    };
+    // Uniform numbers from the project's counter-based sampler.
+    let mut rng = gemfire::trace::sampler::Sampler::photon(7, 0, 0);
+    let mut u = || rng.next_photon();
     let (mut hits, mut stone) = (0, 0);
     for i in 0..200_000u32 {
         let dir = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::Y);

@@ -665,8 +665,6 @@ impl PhotonTracer<'_> {
     /// photons are few against camera rays, so the convex-hull shortcut is not needed).
     #[inline]
     fn next_hit(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
-        let (t, id) = self.fs.intersect(o, d)?;
-        let prim = self.fs.prims[id];
-        Some((t, prim.normal, prim.surface))
+        self.fs.hit(o, d)
     }
 }

@@ -293,13 +293,9 @@ mod tests {
         let rt: Vec<RtTriangle> = tris.iter().map(RtTriangle::from).collect();
         // Unsure answers away from the centre (where they are expected within 1e-2).
         let (mut unsure, mut hits, mut n) = (0u32, 0u32, 0u32);
-        let mut rng = 0x2545_f491_4f6c_dd1du64;
-        let mut u = || {
-            rng ^= rng << 13;
-            rng ^= rng >> 7;
-            rng ^= rng << 17;
-            (rng >> 40) as f32 / (1u64 << 24) as f32
-        };
+        // Uniform numbers from the project's counter-based sampler.
+        let mut rng = crate::trace::sampler::Sampler::photon(7, 0, 0);
+        let mut u = || rng.next_photon();
         for i in 0..200_000u32 {
             let o = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 0.8;
             let target = match i % 5 {

@@ -429,13 +429,11 @@ impl Hull {
         let closer = best1.cmplt(best0);
         let best = Vec4::select(closer, best1, best0);
         let at = Vec4::select(closer, at1, at0);
-        let (b, a) = (best.to_array(), at.to_array());
-        let lane = (1..4).fold(0, |k, l| if b[l] < b[k] { l } else { k });
-        if !b[lane].is_finite() {
+        let (t, j) = best_lane(best, at, |a, b| a < b);
+        if !t.is_finite() {
             return None;
         }
-        let i = a[lane] as usize;
-        Some((b[lane].max(0.0), (4 * i + lane) as u32))
+        Some((t.max(0.0), j as u32))
     }
 
     /// The planes four at a time: normals' x, y and z, and offsets.
@@ -545,8 +543,8 @@ impl Hull {
 /// What a ray from outside meets of a [`Hull`] ([`Hull::enter`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Entry {
-    /// It enters through facet `j`, at this distance to `j`'s plane.
-    Enters(f32, u32),
+    /// It enters through facet `j`.
+    Enters(u32),
     /// It passes the hull by more than the margin.
     Misses,
     /// Too close to call (near an edge, or an origin near the surface or inside).
@@ -587,13 +585,8 @@ impl Hull {
         if !outside {
             return Entry::Unsure;
         }
-        let pick = |t: Vec4, at: Vec4, better: fn(f32, f32) -> bool| {
-            let (b, a) = (t.to_array(), at.to_array());
-            let lane = (1..4).fold(0, |k, l| if better(b[l], b[k]) { l } else { k });
-            (b[lane], 4 * a[lane] as usize + lane)
-        };
-        let (t, j) = pick(t_in, at_in, |a, b| a > b);
-        let (t1, k) = pick(t_out, at_out, |a, b| a < b);
+        let (t, j) = best_lane(t_in, at_in, |a, b| a > b);
+        let (t1, k) = best_lane(t_out, at_out, |a, b| a < b);
         if !t.is_finite() || !t1.is_finite() {
             // Parallel to every plane it would enter or leave by: left to the BVH.
             return Entry::Unsure;
@@ -616,7 +609,7 @@ impl Hull {
         if !self.well_inside(j, o + t * d) {
             return Entry::Unsure;
         }
-        Entry::Enters(t, j as u32)
+        Entry::Enters(j as u32)
     }
 
     /// Whether point `p` (on facet `j`'s plane) is behind every plane that bounds `j`'s
@@ -746,13 +739,12 @@ pub struct FrameScene {
     outside: Option<Outside>,
 }
 
-/// The one convex stone of a frame, for rays from outside: its bounding sphere and, per
-/// hull plane, its triangles (indices into [`FrameScene::prims`]).
+/// The one convex stone of a frame, for rays from outside: its bounding sphere (as
+/// [`surface_spheres`] makes them) and, per hull plane, its triangles (indices into
+/// [`FrameScene::prims`]).
 struct Outside {
     stone: u32,
-    centre: Vec3,
-    /// Squared radius, with a margin.
-    r2: f32,
+    sphere: Vec<[Vec4; 4]>,
     facet_start: Vec<u32>,
     facet_tris: Vec<u32>,
 }
@@ -867,11 +859,12 @@ impl Without {
 
 /// The [`Outside`] of convex stone `x`: each of its triangles (`tris`, `prims` in BVH
 /// order) under the hull plane it lies in; none if a triangle lies in no plane or in two.
+/// `sphere` is the stone's bounding sphere.
 fn outside_of(
     x: u32,
     surfaces: &[Surface],
-    tris: &[RtTriangle],
-    prims: &[Prim],
+    (tris, prims): (&[RtTriangle], &[Prim]),
+    sphere: Vec<[Vec4; 4]>,
 ) -> Option<Outside> {
     let Surface::Dielectric {
         hull: Some(hull), ..
@@ -879,11 +872,8 @@ fn outside_of(
     else {
         return None;
     };
-    let planes: Vec<(Vec3, f32)> = (0..hull.planes() as u32)
-        .map(|j| (hull.plane(j), hull.by_index[j as usize].1))
-        .collect();
+    let planes = &hull.by_index;
     let mut per: Vec<Vec<u32>> = vec![Vec::new(); planes.len()];
-    let mut corners: Vec<Vec3> = Vec::new();
     for (i, (t, p)) in tris.iter().zip(prims).enumerate() {
         if p.surface != x {
             continue;
@@ -901,20 +891,10 @@ fn outside_of(
             return None;
         };
         per[j].push(i as u32);
-        corners.extend(v);
     }
-    if corners.is_empty() {
+    if sphere.is_empty() || per.iter().all(Vec::is_empty) {
         return None;
     }
-    let (lo, hi) = corners.iter().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| {
-        (lo.min(*v), hi.max(*v))
-    });
-    let centre = 0.5 * (lo + hi);
-    let r = corners
-        .iter()
-        .fold(0.0f32, |m, v| m.max(v.distance(centre)));
-    // A margin far above rounding: the sphere test must never miss the stone.
-    let r = r * 1.001 + 1e-4 * (1.0 + centre.abs().max_element());
     let mut facet_start = vec![0u32];
     let mut facet_tris = Vec::new();
     for list in per {
@@ -923,8 +903,7 @@ fn outside_of(
     }
     Some(Outside {
         stone: x,
-        centre,
-        r2: r * r,
+        sphere,
         facet_start,
         facet_tris,
     })
@@ -948,6 +927,16 @@ fn fans_of(tris: &[Triangle], prims: &[Prim], extent: f32) -> Vec<Fan> {
     fans.unwrap_or_default()
 }
 
+/// Of four per-lane best distances `t` over plane groups, with the group each came from
+/// (`at`, as floats), the best by `better` (the first lane on ties) and its plane index
+/// (4 × group + lane).
+#[inline(always)]
+fn best_lane(t: Vec4, at: Vec4, better: fn(f32, f32) -> bool) -> (f32, usize) {
+    let (b, a) = (t.to_array(), at.to_array());
+    let lane = (1..4).fold(0, |k, l| if better(b[l], b[k]) { l } else { k });
+    (b[lane], 4 * a[lane] as usize + lane)
+}
+
 /// `v`'s coordinates, each in all four lanes.
 #[inline(always)]
 fn splat3(v: Vec3) -> [Vec4; 3] {
@@ -969,18 +958,14 @@ fn surface_spheres(tris: &[Triangle], surface: &[u32]) -> Vec<[Vec4; 4]> {
     let spheres: Vec<(Vec3, f32)> = ids
         .iter()
         .map(|&id| {
-            let verts = || {
+            let (c, r) = bounding_sphere(
                 tris.iter()
                     .zip(surface)
                     .filter(move |(_, &s)| s == id)
                     .flat_map(|(t, _)| [t.v0, t.v1, t.v2])
-                    .map(Vec3::from)
-            };
-            let (lo, hi) =
-                verts().fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
-            let c = 0.5 * (lo + hi);
-            let r = verts().map(|v| v.distance(c)).fold(0.0f32, f32::max);
-            // A margin far above rounding: the test must never miss a light.
+                    .map(Vec3::from),
+            );
+            // A margin far above rounding: the test must never miss a surface.
             let r = r * 1.001 + 1e-4 * (1.0 + c.abs().max_element());
             (c, r * r)
         })
@@ -998,6 +983,16 @@ fn surface_spheres(tris: &[Triangle], surface: &[u32]) -> Vec<[Vec4; 4]> {
             ]
         })
         .collect()
+}
+
+/// A sphere around `points` (centre, radius): the centre of their box, the distance to the
+/// farthest.
+fn bounding_sphere(points: impl Iterator<Item = Vec3> + Clone) -> (Vec3, f32) {
+    let (lo, hi) = points
+        .clone()
+        .fold((Vec3::MAX, Vec3::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let c = 0.5 * (lo + hi);
+    (c, points.map(|v| v.distance(c)).fold(0.0f32, f32::max))
 }
 
 /// Whether the ray from `o` along `d` may meet any of the spheres.
@@ -1040,7 +1035,15 @@ impl FrameScene {
         }
     }
 
-    /// [`FrameScene::intersect`] as distance, normal and surface, for a ray from outside
+    /// [`FrameScene::intersect`] as distance, outward normal and surface.
+    #[inline]
+    pub fn hit(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
+        let (t, id) = self.intersect(o, d)?;
+        let p = self.prims[id];
+        Some((t, p.normal, p.surface))
+    }
+
+    /// [`FrameScene::hit`] for a ray from outside
     /// every convex stone. With one convex stone in the frame, the stone's part is found
     /// from its planes ([`Hull::enter`]) and the triangles of the facet entered, the rest
     /// in the scene without it ([`FrameScene::intersect_leaving`]): the BVH's answer (the
@@ -1048,27 +1051,19 @@ impl FrameScene {
     /// close to an edge or the origin's own surface to call traverse the BVH.
     #[inline]
     pub fn intersect_outside(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
-        let whole = || {
-            let (t, id) = self.intersect(o, d)?;
-            let p = self.prims[id];
-            Some((t, p.normal, p.surface))
-        };
+        let whole = || self.hit(o, d);
         let Some(x) = &self.outside else {
             return whole();
         };
         let rest = |tmax| self.intersect_leaving_within(x.stone, o, d, tmax);
-        // The ray passes the stone's bounding sphere (or starts inside it)?
-        let oc = x.centre - o;
-        let b = oc.dot(d);
-        let (oc2, dd) = (oc.length_squared(), d.length_squared());
-        if oc2 > x.r2 && (b <= 0.0 || oc2 * dd - b * b > x.r2 * dd) {
+        if !may_meet(&x.sphere, o, d) {
             return rest(f32::INFINITY);
         }
         let Some(hull) = self.hull(x.stone) else {
             return whole();
         };
         let j = match hull.enter(o, d) {
-            Entry::Enters(_, j) => j,
+            Entry::Enters(j) => j,
             Entry::Misses => return rest(f32::INFINITY),
             Entry::Unsure => return whole(),
         };
@@ -1112,9 +1107,7 @@ impl FrameScene {
         tmax: f32,
     ) -> Option<(f32, Vec3, u32)> {
         let Some(Some(w)) = self.without.get(left as usize) else {
-            let (t, id) = self.intersect(o, d)?;
-            let p = self.prims[id];
-            return (t < tmax).then_some((t, p.normal, p.surface));
+            return self.hit(o, d).filter(|h| h.0 < tmax);
         };
         let ray = w.may_meet(o, d, tmax)?;
         if let Some(hit) = w.fans_hit(o, d, tmax) {
@@ -1343,15 +1336,7 @@ pub fn extract_cancellable(
         });
         let wt = push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
         if !matches!(g.material, Material::Diffuse { .. }) && !wt.is_empty() {
-            let (lo, hi) = wt.iter().flatten().fold(
-                (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-                |(lo, hi), &p| (lo.min(p), hi.max(p)),
-            );
-            let c = 0.5 * (lo + hi);
-            let r = wt
-                .iter()
-                .flatten()
-                .fold(0.0f32, |r, p| r.max(p.distance(c)));
+            let (c, r) = bounding_sphere(wt.iter().flatten().copied());
             specular_bounds.push((c, r * (1.0 + 1e-4) + 1e-6));
         }
     }
@@ -1431,7 +1416,15 @@ pub fn extract_cancellable(
         }
     }
     let outside = match convex[..] {
-        [x] if without[x as usize].is_some() => outside_of(x, &surfaces, &rt, &prims),
+        [x] if without[x as usize].is_some() => {
+            let (stone, ids): (Vec<Triangle>, Vec<u32>) = tris
+                .iter()
+                .zip(&prims_in)
+                .filter(|(_, p)| p.surface == x)
+                .map(|(t, p)| (*t, p.surface))
+                .unzip();
+            outside_of(x, &surfaces, (&rt, &prims), surface_spheres(&stone, &ids))
+        }
         _ => None,
     };
     let bvh_seconds = start.elapsed().as_secs_f64();

@@ -130,9 +130,7 @@ fn next_hit(s: &FrameScene, o: Vec3, d: Vec3, inside: u32) -> Option<(f32, Vec3,
             return h.exit(o, d).map(|(t, n)| (t, n, inside));
         }
     }
-    let (t, id) = s.intersect(o, d)?;
-    let prim = s.prims[id];
-    Some((t, prim.normal, prim.surface))
+    s.hit(o, d)
 }
 
 /// The bin of unit direction `d` for the exit guesses: the cube face it points through
