@@ -330,3 +330,16 @@ fn obj_meshes_load_with_their_faces_and_report_bad_lines() {
         "{err}"
     );
 }
+
+/// The per-ray reference switch of the tests is not part of the file format: a sequence
+/// that names it is refused, with the place.
+#[test]
+fn the_per_ray_reference_switch_is_not_a_sequence_field() {
+    let text = r#"(name: "p", camera: (position: (0, 0, 5), target: (0, 0, 0)),
+        tracer: (per_ray: true))"#;
+    let e = parse(text, "p.ron")
+        .expect_err("per_ray is not a field")
+        .to_string();
+    assert!(e.contains("p.ron") && e.contains("per_ray"), "{e}");
+    assert!(e.contains(":2:"), "names the line: {e}");
+}

@@ -152,9 +152,9 @@ pub struct TracerSettings {
     /// Trace the monochromatic rays of a split one at a time instead of as wavelength
     /// bundles, and every ray's next hit with the full exit search or the whole BVH (no
     /// exit guesses, no scene without the stone just left). Not part of the file format
-    /// (skipped when false, so it never reaches the settings hash): the reference the
-    /// bundle tests compare against.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    /// (never read from or written to a file, so it never reaches the settings hash): the
+    /// reference the bundle tests compare against.
+    #[serde(skip)]
     #[doc(hidden)]
     pub per_ray: bool,
     /// Caustics by progressive photon mapping (`crate::trace::caustics`): `None` (the
