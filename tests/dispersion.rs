@@ -171,6 +171,36 @@ fn outside_range_use_warns_once() {
         preset("n-bk7").unwrap().valid_nm,
         (380.0, 780.0)
     ));
+    // Diamond's data end at 760 nm: 760–780 nm holds a few millionths of the eye's response
+    // (x̄ there is below 1e-4 of its peak), not worth a warning on every render.
+    assert!(!gemfire::spectral::dispersion::warn_outside_range(
+        "diamond-test",
+        preset("diamond").unwrap().valid_nm,
+        (380.0, 780.0)
+    ));
+}
+
+#[test]
+fn the_extrapolated_share_is_the_eyes_response_outside_the_data() {
+    use gemfire::spectral::dispersion::{extrapolated_share, SHARE_WORTH_A_WARNING};
+    let used = (380.0, 780.0);
+    assert_eq!(extrapolated_share((300.0, 2500.0), used), 0.0);
+    // The expected shares are sums over the CIE 1931 2° 1 nm table (cie1931_2deg_cmf_1nm.csv,
+    // CIE 018:2019), 380–780 nm, done apart from the renderer: diamond's data end at 760 nm,
+    // and 761–780 nm holds 1.624e-5 of x̄'s integral; rutile's start at 430 nm, and
+    // 380–429 nm holds 0.1424 of z̄'s.
+    let diamond = extrapolated_share(preset("diamond").unwrap().valid_nm, used);
+    close(diamond, 1.6242e-5, 2e-8, "diamond");
+    let rutile = extrapolated_share(preset("rutile").unwrap().valid_nm, used);
+    close(rutile, 0.14239, 2e-5, "rutile");
+    // Everything outside: the whole response.
+    close(
+        extrapolated_share((900.0, 1000.0), used),
+        1.0,
+        1e-12,
+        "all outside",
+    );
+    assert!(SHARE_WORTH_A_WARNING > diamond && SHARE_WORTH_A_WARNING < rutile);
 }
 
 #[test]

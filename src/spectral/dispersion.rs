@@ -360,10 +360,33 @@ pub fn constants(model: &IndexModel) -> Constants {
     }
 }
 
+/// The share of the eye's response a model is used for outside its data's range: over the
+/// `used` range, the largest of the x̄, ȳ and z̄ integrals' fractions that fall outside
+/// `valid` (1 nm steps). 0 when the data cover the range.
+pub fn extrapolated_share(valid_nm: (f64, f64), used_nm: (f64, f64)) -> f64 {
+    let (mut all, mut out) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+    let (first, last) = (used_nm.0.ceil() as i32, used_nm.1.floor() as i32);
+    for l in first..=last {
+        let c = crate::spectral::colour::cmf(l as f32).as_dvec3();
+        all += c;
+        if (l as f64) < valid_nm.0 || (l as f64) > valid_nm.1 {
+            out += c;
+        }
+    }
+    let share = out / all.max(glam::DVec3::splat(f64::MIN_POSITIVE));
+    share.max_element()
+}
+
+/// The [`extrapolated_share`] below which extrapolation is not worth a warning: a range the
+/// eye barely sees (diamond's data end at 760 nm, the strata at 780 nm: 0.002 %).
+pub const SHARE_WORTH_A_WARNING: f64 = 1e-3;
+
 /// Reports, once per material name per process, that a model is used outside the range its
-/// data is valid in. Returns whether this call printed the warning.
+/// data is valid in, where that range carries at least [`SHARE_WORTH_A_WARNING`] of the eye's
+/// response. Returns whether this call printed the warning.
 pub fn warn_outside_range(name: &str, valid_nm: (f64, f64), used_nm: (f64, f64)) -> bool {
-    if used_nm.0 >= valid_nm.0 && used_nm.1 <= valid_nm.1 {
+    let share = extrapolated_share(valid_nm, used_nm);
+    if share < SHARE_WORTH_A_WARNING {
         return false;
     }
     static WARNED: Mutex<Option<HashSet<String>>> = Mutex::new(None);
@@ -374,8 +397,12 @@ pub fn warn_outside_range(name: &str, valid_nm: (f64, f64), used_nm: (f64, f64))
     }
     eprintln!(
         "warning: material {name:?} is valid for {:.0}–{:.0} nm but is used over {:.0}–{:.0} nm; \
-         its index is extrapolated outside that range",
-        valid_nm.0, valid_nm.1, used_nm.0, used_nm.1
+         its index is extrapolated outside that range, which holds {:.1} % of the eye's response",
+        valid_nm.0,
+        valid_nm.1,
+        used_nm.0,
+        used_nm.1,
+        share * 100.0
     );
     true
 }
