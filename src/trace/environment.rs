@@ -618,6 +618,22 @@ pub fn studio() -> (usize, usize, Vec<Vec3>) {
         },
     ];
     let (w, h) = STUDIO_SIZE;
+    let edge = |d: f32, half: f32, soft: f32| smoothstep(((half - d.abs()) / soft).clamp(0.0, 1.0));
+    // A box's falloff across azimuth depends on the column only, so it is found once a
+    // column (the wrap's `rem_euclid` had been two thirds of a frame's set-up), already
+    // times the radiance: `radiance · e_a · e_e` multiplies left to right either way.
+    let across: Vec<[f32; 4]> = (0..w)
+        .map(|i| {
+            // u = (i + ½)/W; azimuth from +z toward +x: φ = 360° (u − ½) is measured from
+            // −z, so the azimuth from +z is φ + 180°.
+            let phi = 360.0 * ((i as f32 + 0.5) / w as f32 - 0.5);
+            let azimuth = phi + 180.0;
+            BOXES.map(|b| {
+                let da = (azimuth - b.azimuth + 540.0).rem_euclid(360.0) - 180.0;
+                b.radiance * edge(da, b.half_width, b.soft)
+            })
+        })
+        .collect();
     let mut texels = Vec::with_capacity(w * h);
     for j in 0..h {
         // Texel centre: v = (j + ½)/H → elevation 90° − 180° v.
@@ -628,18 +644,11 @@ pub fn studio() -> (usize, usize, Vec<Vec3>) {
         } else {
             0.03 + 0.02 * s
         };
-        for i in 0..w {
-            // u = (i + ½)/W; azimuth from +z toward +x: φ = 360° (u − ½) is measured from
-            // −z, so the azimuth from +z is φ + 180°.
-            let phi = 360.0 * ((i as f32 + 0.5) / w as f32 - 0.5);
-            let azimuth = phi + 180.0;
+        let up = BOXES.map(|b| edge(elevation - b.elevation, b.half_height, b.soft));
+        for a in &across {
             let mut v = gradient;
-            for b in &BOXES {
-                let da = (azimuth - b.azimuth + 540.0).rem_euclid(360.0) - 180.0;
-                let de = elevation - b.elevation;
-                let edge =
-                    |d: f32, half: f32| smoothstep(((half - d.abs()) / b.soft).clamp(0.0, 1.0));
-                v += b.radiance * edge(da, b.half_width) * edge(de, b.half_height);
+            for (ra, ee) in a.iter().zip(up) {
+                v += ra * ee;
             }
             texels.push(Vec3::splat(v));
         }
