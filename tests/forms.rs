@@ -153,7 +153,8 @@ fn every_cut_is_closed_outward_and_convex_where_claimed() {
         ("Pear()", true, 57),
         ("Marquise()", true, 57),
         ("Cushion()", true, 57),
-        ("Princess()", true, 21),
+        ("Princess()", true, 45),
+        ("Princess(ratio: 1.2)", true, 45),
         ("Heart()", false, 96 * 5),
         ("Oval(ratio: 1.0)", true, 57),
     ] {
@@ -249,5 +250,51 @@ fn every_convex_cut_encloses_the_volume_of_its_half_spaces() {
             (grid - mesh).abs() <= 0.01 * mesh,
             "{ron}: mesh volume {mesh}, grid {grid}"
         );
+    }
+}
+
+#[test]
+fn the_princess_has_a_chevron_pavilion_to_its_culet() {
+    // Its corner mains run from the girdle's corners at `pavilion_deg` and meet in the culet,
+    // √(a² + b²)·tan(pavilion) below the girdle; the table lies where the side bezels reach
+    // `table` of the width; every tier shows (45 facets); and the stone has the square's
+    // mirror symmetries.
+    for (ron, ratio) in [("Princess()", 1.0f64), ("Princess(ratio: 1.25)", 1.25)] {
+        let m = gem_mesh(&shape(ron)).unwrap();
+        let (a, b, g) = (0.5, 0.5 / ratio, 0.03 * 0.5 / ratio);
+        let culet = -g - (a * a + b * b).sqrt() * 42f64.to_radians().tan();
+        let table = g + b * (1.0 - 0.7) * 35f64.to_radians().tan();
+        let (lo, hi) = m
+            .positions
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                (lo.min(p.y as f64), hi.max(p.y as f64))
+            });
+        // The mesh is centred on its bounding box's middle in y, so compare its height and
+        // the share of it below the girdle.
+        assert!(
+            ((hi - lo) - (table - culet)).abs() < 1e-5,
+            "{ron}: height {} vs {}",
+            hi - lo,
+            table - culet
+        );
+        assert_eq!(m.facet_count(), 45, "{ron}");
+        let near = |p: glam::Vec3| m.positions.iter().any(|q| (*q - p).length() < 1e-5);
+        for p in &m.positions {
+            assert!(
+                near(glam::Vec3::new(-p.x, p.y, p.z)),
+                "{ron}: x mirror of {p}"
+            );
+            assert!(
+                near(glam::Vec3::new(p.x, p.y, -p.z)),
+                "{ron}: z mirror of {p}"
+            );
+            if ratio == 1.0 {
+                assert!(
+                    near(glam::Vec3::new(p.z, p.y, p.x)),
+                    "{ron}: diagonal mirror of {p}"
+                );
+            }
+        }
     }
 }

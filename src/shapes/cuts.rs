@@ -1,13 +1,18 @@
 //! The cut library: the fancy shapes gem cutters sell besides the round brilliant.
 //!
-//! Two families, built the way the cuts are designed:
+//! Three families, built the way the cuts are designed:
 //!
-//! - **Brilliant-faceted outlines** (`Oval`, `Pear`, `Marquise`, `Cushion`, `Princess`): the
+//! - **Brilliant-faceted outlines** (`Oval`, `Pear`, `Marquise`, `Cushion`): the
 //!   round brilliant's tiers (table, 8 stars, 8 bezels, 16 upper girdles, 8 pavilion mains,
 //!   16 lower girdles, a faceted girdle) laid on a convex outline instead of a circle. Each
 //!   facet at azimuth φ passes through the outline's support line h(φ) = max over the
 //!   outline of p·(cos φ, sin φ) at the girdle's edge, at the same angle the round brilliant
 //!   uses, so on a circle of diameter 1 the construction is exactly `Brilliant`.
+//! - **The princess** (`Princess`): a square (or rectangle) with sharp corners, where the
+//!   brilliant's tiers would mostly cut nothing (a plane through a sharp corner at the
+//!   bezel's angle lies outside its neighbours). Its own tiers instead: a chevron pavilion
+//!   (side mains, two chevron tiers, corner mains to the culet) and a crown of side bezels,
+//!   upper girdles and corner kites, 45 facets ([`princess_planes`]).
 //! - **Step cuts** (`Emerald`, `Baguette`): rows of facets parallel to a polygonal outline
 //!   (a rectangle, with cut corners for the emerald), each row at its own angle, insets
 //!   equal on every side so the rows stay parallel; the pavilion's last row runs on until
@@ -201,8 +206,6 @@ pub enum Outline {
     Marquise,
     /// A rounded square (superellipse of exponent 3).
     Cushion,
-    /// A square with sharp corners.
-    Princess,
 }
 
 /// Points of the outline, length 1 along x, width 1/ratio along z (in the girdle plane,
@@ -260,12 +263,6 @@ fn outline_points(o: Outline, ratio: f64) -> Vec<DVec2> {
                 )
             })
             .collect(),
-        Outline::Princess => vec![
-            DVec2::new(a, b),
-            DVec2::new(-a, b),
-            DVec2::new(-a, -b),
-            DVec2::new(a, -b),
-        ],
     }
 }
 
@@ -352,16 +349,97 @@ pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeErr
             p.push(plane(tilted(psi, lg, -1.0), h(psi), -g, 41 + 2 * k + side));
         }
     }
-    // The girdle: 64 facets on curved outlines; on the princess only its four sides (a
-    // plane through a sharp corner would cut nothing).
-    let girdles: Vec<f64> = match o {
-        Outline::Princess => (0..4).map(|k| k as f64 * PI / 2.0).collect(),
-        _ => (0..64).map(|k| k as f64 * PI / 32.0).collect(),
-    };
-    for (k, phi) in girdles.into_iter().enumerate() {
+    // The girdle: 64 facets.
+    for k in 0..64 {
+        let phi = k as f64 * PI / 32.0;
         p.push(Plane {
             n: DVec3::new(phi.cos(), 0.0, phi.sin()),
             d: h(phi),
+            facet: 100 + k,
+        });
+    }
+    Ok(p)
+}
+
+/// The princess's tiers: each a plane at azimuth ψ through the girdle's corner (so it touches
+/// the square girdle there and nowhere else, or along a whole side at ψ = 0° and 90°), at its
+/// own angle. Which plane a point's surface lies on follows from that: below the girdle the
+/// pavilion is `−g − min_ψ tan q_ψ · dist_ψ`, `dist_ψ` the point's distance from the girdle's
+/// support line at ψ, and likewise the crown above it, so the tiers' angles set the pattern.
+///
+/// - **Pavilion**: on each side a steep side main at the girdle, then chevrons at a third
+///   and two thirds of the way to the corner's azimuth, shallower in turn, and the corner
+///   mains at `pavilion_deg`, which reach the culet. A tier appears where its
+///   `tan q · dist` is the least: the side mains along the girdle, the chevrons in V's
+///   between them and the corner mains. The tangents, 2.0, 1.25 and 1.06 of the corner
+///   main's (62°, 48°, 43.7° with 42° corner mains), were chosen so that every tier shows:
+///   seen from below, the side mains take 42 % of the stone's outline, the chevrons 30 %
+///   and 12 %, the corner mains 16 %.
+/// - **Crown**: side bezels at `crown_deg`, upper girdles a third of the way to the
+///   corner's azimuth at 0.6 of its tangent, and corner bezels (kites from the girdle's
+///   corner to the table's) at 0.45 of it, under a table `table` of the width across its
+///   sides; seen from above the table takes 41 %, the bezels 37 %, the upper girdles 12 %,
+///   the corners 10 %.
+///
+/// On a rectangle (`ratio` > 1) the corner's azimuth is `atan(b/a)` and the tiers divide
+/// the angles either side of it in the same thirds.
+pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
+    let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
+    let crown = angle("crown_deg", f.crown_deg)?;
+    let pav = angle("pavilion_deg", f.pavilion_deg)?;
+    let (a, b) = (0.5, 0.5 / ratio);
+    let g = girdle * b;
+    let corner = b.atan2(a);
+    // First-quadrant azimuths from the x side (ψ = 0) to the z side (ψ = 90°), each with its
+    // tangent over the corner tier's: the pavilion's and the crown's.
+    let thirds = |k: f64| corner * k / 3.0;
+    let other = |k: f64| PI / 2.0 - (PI / 2.0 - corner) * k / 3.0;
+    let pavilion_tiers = [(0.0, 2.0), (1.0, 1.25), (2.0, 1.06)];
+    let crown_tiers = [(0.0, 1.0), (1.0, 0.6)];
+    let mut p = vec![Plane {
+        n: DVec3::Y,
+        d: g + b * (1.0 - table) * crown.tan(),
+        facet: 0,
+    }];
+    let mut facet = 1u32;
+    // A plane at first-quadrant azimuth ψ mirrored into quadrant (sx, sz), tilted to
+    // tan q, through the corner at height `y` on the side `up` faces.
+    let mut push = |psi: f64, tan_q: f64, up: f64, (sx, sz): (f64, f64), p: &mut Vec<Plane>| {
+        let q = tan_q.atan();
+        let n = DVec3::new(
+            q.sin() * psi.cos() * sx,
+            up * q.cos(),
+            q.sin() * psi.sin() * sz,
+        );
+        p.push(Plane::through(n, DVec3::new(sx * a, up * g, sz * b), facet));
+        facet += 1;
+    };
+    for (tiers, tan, up) in [
+        (&pavilion_tiers[..], pav.tan(), -1.0),
+        (&crown_tiers[..], crown.tan(), 1.0),
+    ] {
+        for quadrant in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
+            for &(k, scale) in tiers {
+                // The side tiers (k = 0) once per side: in the quadrants where the other
+                // sign is positive.
+                if k > 0.0 || quadrant.1 > 0.0 {
+                    push(thirds(k), tan * scale, up, quadrant, &mut p);
+                }
+                if k > 0.0 || quadrant.0 > 0.0 {
+                    push(other(k), tan * scale, up, quadrant, &mut p);
+                }
+            }
+            let corner_scale = if up < 0.0 { 1.0 } else { 0.45 };
+            push(corner, tan * corner_scale, up, quadrant, &mut p);
+        }
+    }
+    for (k, (n, d)) in [(DVec3::X, a), (DVec3::Z, b), (-DVec3::X, a), (-DVec3::Z, b)]
+        .into_iter()
+        .enumerate()
+    {
+        p.push(Plane {
+            n,
+            d,
             facet: 100 + k as u32,
         });
     }

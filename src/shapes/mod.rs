@@ -564,7 +564,7 @@ pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
         Shape::Pear(c) => cuts::fancy_planes(cuts::Outline::Pear, &c.fancy())?,
         Shape::Marquise(c) => cuts::fancy_planes(cuts::Outline::Marquise, &c.fancy())?,
         Shape::Cushion(c) => cuts::fancy_planes(cuts::Outline::Cushion, &c.fancy())?,
-        Shape::Princess(c) => cuts::fancy_planes(cuts::Outline::Princess, &c.fancy())?,
+        Shape::Princess(c) => cuts::princess_planes(&c.fancy())?,
         Shape::Heart(c) => return cuts::heart_mesh(&c.fancy()),
         Shape::TruncatedTetrahedron(c) => c.planes()?,
         Shape::TruncatedCube(c) => c.planes()?,
