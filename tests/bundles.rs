@@ -208,6 +208,109 @@ fn rays_from_outside_find_the_whole_bvhs_hit() {
     );
 }
 
+/// [`rays_from_outside_find_the_whole_bvhs_hit`] where the shortcuts' rounding is the
+/// tightest: rays from 3 to 300 units off that skim a ridge of the stone onto the next
+/// facet at grazing angles (the triangle test of the ridge's other facet may take them),
+/// rays from 15 to 40 units off aimed just inside the rim of a spot of radius 0.05 (whose
+/// bounding-sphere test cancels two terms of the distance squared), and rays from far off
+/// aimed near the stone's corners: the whole BVH's hit bit for bit, but for the odd ray
+/// through an edge two triangles of one surface both take (one in 150 000 here).
+/// Before the shortcuts allowed for the origin's distance, 1033 of these rays differed.
+#[test]
+fn far_and_grazing_rays_from_outside_find_the_whole_bvhs_hit() {
+    use gemfire::scene::components::Gem;
+    use glam::Vec3;
+    let ron = r#"(name: "g", output: (resolution: (8, 8)),
+        camera: (position: (0.0, 2.6, 1.75), target: (0.0, -0.05, 0.0), fov_deg: 22.0),
+        lights: [(shape: Disk(radius: 0.05), emission: (spectrum: D65, strength: Radiance(60.0)),
+                  transform: (translation: (2.0, 0.5, 0.0)), target: (0.0, 0.0, 0.0)),
+                 (shape: Disk(radius: 1.6), emission: (spectrum: F11, strength: Radiance(1.0)),
+                  transform: (translation: (0.0, 3.0, 0.0)), target: (0.0, 0.0, 0.0))],
+        gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))])"#;
+    let s = util::scene(ron);
+    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 1.0);
+    let mesh = s.world.query::<&Gem>().iter().next().unwrap().mesh.clone();
+    let mut rng = gemfire::trace::sampler::Sampler::photon(11, 0, 0);
+    let mut u = || rng.next_photon();
+    let bits = |h: Option<(f32, Vec3, u32)>| {
+        h.map(|(t, n, s)| (t.to_bits(), n.to_array().map(f32::to_bits), s))
+    };
+    let whole = |o: Vec3, d: Vec3| {
+        bits(fs.intersect(o, d).map(|(t, id)| {
+            let p = fs.prims[id];
+            (t, p.normal, p.surface)
+        }))
+    };
+    // The spot's slices, each (centre, rim, rim), and the side it faces.
+    let spot = &fs.lights[0];
+    let centre = spot.tris.iter().flatten().copied().sum::<Vec3>() / (3 * spot.tris.len()) as f32;
+    let facing = spot.normals[0];
+    let (mut on_stone, mut on_spot, mut ties) = (0, 0, 0);
+    for i in 0..150_000u32 {
+        let (o, d) = match i % 3 {
+            0 => {
+                // Across an edge of triangle k from its facet's side, nearly in its plane.
+                let k = (u() * mesh.triangles.len() as f32) as usize % mesh.triangles.len();
+                let [a, b, c] = mesh.corners(k);
+                let n = (b - a).cross(c - a).normalize();
+                let p = a.lerp(b, u());
+                let along = (c - a).reject_from(n).normalize_or(Vec3::X);
+                let side = n.cross(along);
+                let tilt = 10f32.powf(-4.0 + 3.0 * u());
+                let d = (along * (u() - 0.5) + side * (u() - 0.5)).normalize_or(along);
+                let d = (d - n * tilt).normalize();
+                let jitter =
+                    Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 10f32.powf(-7.0 + 2.0 * u());
+                let far = 3.0 * 100f32.powf(u());
+                (p + jitter - d * far, d)
+            }
+            1 => {
+                // Just inside the spot's rim, from 15 to 40 units off on its lit side.
+                let slice = spot.tris[(u() * spot.tris.len() as f32) as usize % spot.tris.len()];
+                let rim: Vec<Vec3> = slice
+                    .into_iter()
+                    .filter(|v| v.distance(centre) > 0.01)
+                    .collect();
+                let edge = rim[0].lerp(rim[1], u());
+                let target = centre.lerp(edge, 0.9 + 0.097 * u());
+                let dir = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::X);
+                let o = target + (dir + facing * 1.5).normalize() * (15.0 + 25.0 * u());
+                (o, (target - o).normalize())
+            }
+            _ => {
+                let c = mesh.positions
+                    [(u() * mesh.positions.len() as f32) as usize % mesh.positions.len()];
+                let jitter =
+                    Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5) * 10f32.powf(-7.0 + 4.0 * u());
+                let dir = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize_or(Vec3::Y);
+                let o = dir * 10.0 * 30f32.powf(u());
+                (o, (c + jitter - o).normalize())
+            }
+        };
+        let want = whole(o, d);
+        let got = bits(fs.intersect_outside(o, d));
+        if got != want {
+            // Allowed: a ray through the shared edge of two triangles of one surface that
+            // both take it, where the BVH keeps the one its traversal meets first and the
+            // shortcut the nearer: the distances an ulp or two apart.
+            let (g, w) = (got.unwrap(), want.unwrap());
+            let normal = |b: [u32; 3]| Vec3::from_array(b.map(f32::from_bits));
+            assert!(
+                g.2 == w.2 && g.0.abs_diff(w.0) <= 2 && normal(g.1).dot(normal(w.1)) > 1.0 - 1e-6,
+                "ray {i} from {o} along {d}: {got:?} against {want:?}"
+            );
+            ties += 1;
+        }
+        on_stone += usize::from(want.is_some_and(|w| w.2 == 2));
+        on_spot += usize::from(i % 3 == 1 && want.is_some_and(|w| w.2 != 2));
+    }
+    assert!(
+        on_stone > 30_000 && on_spot > 30_000,
+        "{on_stone} on the stone, {on_spot} on the spot"
+    );
+    assert!(ties <= 5, "{ties} near-ties");
+}
+
 #[test]
 fn no_dispersion_never_splits_and_differs() {
     let mut on = util::scene(BRILLIANT);

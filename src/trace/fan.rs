@@ -55,7 +55,7 @@ pub struct Fan {
     radius: f32,
     /// Largest distance of a vertex from the plane.
     flatness: f32,
-    /// `ROUNDING` × the extent of the scene about the fan.
+    /// `ROUNDING` × the extent of the scene about the fan (a ray's origin adds its own).
     rounding: f32,
     /// Half the angular margin each slice's bins were widened by, radians.
     margin: f32,
@@ -74,8 +74,8 @@ pub struct Fan {
 impl Fan {
     /// The fan of triangles `tris` (the caller's indices `ids`), if they are one: at least
     /// [`MIN_SLICES`] of them, all sharing a vertex, flat to 1e-4 of their radius, each
-    /// spanning less than a half turn about the shared vertex. `extent` is the largest
-    /// coordinate the rays' origins may have.
+    /// spanning less than a half turn about the shared vertex. `extent` is the scene's
+    /// largest coordinate; a ray's own origin adds to the rounding allowed for per call.
     pub fn new(tris: &[Triangle], ids: &[u32], extent: f32) -> Option<Fan> {
         if tris.len() < MIN_SLICES || tris.len() > MAX_SLICES || tris.len() != ids.len() {
             return None;
@@ -166,7 +166,9 @@ impl Fan {
 
     /// The closest triangle the ray from `o` along `d` meets closer than `tmax`, found as
     /// `Bvh2::ray_traverse` with the triangle test `RtTriangle::intersect` would find it
-    /// (the same candidates tested in the same way), or [`FanHit::Unsure`].
+    /// (the same candidates tested in the same way), or [`FanHit::Unsure`]. Where two
+    /// slices both take the ray (through their shared spoke) this keeps the nearer, the
+    /// traversal the one it meets first: their distances are an ulp or so apart.
     #[inline]
     pub fn hit(&self, o: Vec3, d: Vec3, tmax: f32) -> FanHit {
         let den = self.normal.dot(d);
@@ -176,7 +178,9 @@ impl Fan {
             return FanHit::Unsure;
         }
         let height = self.normal.dot(o) - self.offset;
-        let slack = self.flatness + self.rounding;
+        // The rounding grows with the origin's distance too (a camera far off).
+        let rounding = self.rounding + ROUNDING * o.abs().max_element();
+        let slack = self.flatness + rounding;
         if height.abs() <= slack {
             return FanHit::Unsure;
         }
@@ -190,7 +194,7 @@ impl Fan {
         let (u, v) = (q.dot(self.e1), q.dot(self.e2));
         let r = (u * u + v * v).sqrt();
         // How far the crossing point may be from where any slice's plane is crossed.
-        let error = slack * len / den.abs() + self.rounding;
+        let error = slack * len / den.abs() + rounding;
         if r - error > self.radius {
             return FanHit::Miss;
         }

@@ -506,11 +506,15 @@ impl Hull {
         for _ in 0..4 {
             let (n, pd) = self.by_index[j];
             let den = n.x * d.x + n.y * d.y + n.z * d.z;
-            if den <= 0.0 {
+            // (A NaN direction goes to the full search too.)
+            if den <= 0.0 || den.is_nan() {
                 break;
             }
             let num = pd - (n.x * o.x + n.y * o.y + n.z * o.z);
             let t = num / den;
+            if !t.is_finite() {
+                break;
+            }
             let p = o + t * d;
             if self.well_inside(j, p) {
                 return Some((t.max(0.0), j as u32));
@@ -520,7 +524,8 @@ impl Hull {
             for &k in &self.nbr[self.nbr_start[j] as usize..self.nbr_start[j + 1] as usize] {
                 let (nk, dk) = self.by_index[k as usize];
                 let s = nk.dot(p) - dk;
-                if s > worst {
+                // (A NaN point walks on until the full search takes it.)
+                if s.is_nan() || s > worst {
                     if s < self.margin {
                         unsure = true;
                     } else {
@@ -556,9 +561,11 @@ impl Hull {
     /// it crosses the last plane it moves in through (`t_in`), if that comes before the
     /// first it moves out through (`t_out`). It surely does when the origin is outside by
     /// [`margin`](Hull) and the entry point is inside the facet's polygon by as much (behind
-    /// every plane that bounds it, as in [`Hull::exit_near`]): then no other facet's
-    /// triangle can be met first whatever the rounding. It surely misses when even the
-    /// ray's closest approach stays outside those two planes by the margin.
+    /// every plane that bounds it, as in [`Hull::exit_near`]), and the ray meets the facet
+    /// steeply enough that it passes every ridge before it farther outside the stone than
+    /// the triangle test's rounding at the origin's distance: then no other facet's
+    /// triangle can be met first. It surely misses when even the ray's closest approach
+    /// stays outside those two planes by the margin and by that rounding.
     #[inline]
     pub fn enter(&self, o: Vec3, d: Vec3) -> Entry {
         let ([dx, dy, dz], [ox, oy, oz]) = (splat3(d), splat3(o));
@@ -596,7 +603,7 @@ impl Hull {
             // it is outside both by (t − t1)·|n_j·d|·(n_k·d) / (|n_j·d| + n_k·d).
             let (a, b) = (-self.by_index[j].0.dot(d), self.by_index[k].0.dot(d));
             let gap = (t - t1) * a * b / (a + b);
-            return if gap > self.margin * d.length() {
+            return if gap > self.margin.max(self.triangle_rounding(o)) * d.length() {
                 Entry::Misses
             } else {
                 Entry::Unsure
@@ -609,7 +616,25 @@ impl Hull {
         if !self.well_inside(j, o + t * d) {
             return Entry::Unsure;
         }
+        // Skimming a ridge to facet `j` from a neighbour `k`'s side, the ray passes the
+        // ridge only (margin)·|n_j·d̂|/|n_k·d̂| ≥ (margin)·|n_j·d̂| outside the stone, where
+        // the triangle test of `k` may take it (its rounding grows with the origin's
+        // distance): unsure unless that clearance is above the rounding.
+        let grazing = -self.by_index[j].0.dot(d) * self.margin;
+        // (A NaN is unsure too.)
+        let clear = self.triangle_rounding(o) * d.length();
+        if grazing <= clear || grazing.is_nan() || clear.is_nan() {
+            return Entry::Unsure;
+        }
         Entry::Enters(j as u32)
+    }
+
+    /// How far outside a triangle of this hull a ray from `o` may pass and still be
+    /// taken by the triangle test, with room to spare: [`TRIANGLE_ROUNDING`] of the
+    /// hull's scale and the origin's distance together.
+    #[inline]
+    fn triangle_rounding(&self, o: Vec3) -> f32 {
+        TRIANGLE_ROUNDING * (self.margin / MARGIN + o.abs().max_element())
     }
 
     /// Whether point `p` (on facet `j`'s plane) is behind every plane that bounds `j`'s
@@ -619,12 +644,13 @@ impl Hull {
     fn well_inside(&self, j: usize, p: Vec3) -> bool {
         let [px, py, pz] = splat3(p);
         let near = Vec4::splat(-self.margin);
-        let mut flags = 0;
+        // Every lane behind by the margin (so a NaN point, which compares false, is not).
+        let mut behind = 0b1111;
         for c in &self.nbr4[self.nbr4_start[j] as usize..self.nbr4_start[j + 1] as usize] {
             let s = c[0] * px + c[1] * py + c[2] * pz - c[3];
-            flags |= s.cmpgt(near).bitmask();
+            behind &= s.cmple(near).bitmask();
         }
-        flags == 0
+        behind == 0b1111
     }
 }
 
@@ -696,6 +722,11 @@ fn needed_neighbours(
 /// test (`exits_from_any_guess_are_the_full_search`) fails at 1e-7 and passes at 1e-6;
 /// 1e-4 sent a fifth of the lanes that part from their bundle to the full search.
 const MARGIN: f32 = 1e-5;
+
+/// How far outside a triangle the BVH's triangle test may take a ray, per unit of the
+/// distances involved (the origin's from the scene's centre and the triangle's extent): ten
+/// times the 1e-7 seen for rays from 3 to 300 units off that skim a stone's ridge.
+const TRIANGLE_ROUNDING: f32 = 1e-6;
 
 /// Per-triangle data in BVH order.
 #[derive(Clone, Copy, Debug)]
@@ -807,7 +838,7 @@ impl Without {
                     let oc2 = x * x + y * y + z * z;
                     let r2 = Vec4::splat(r2[k]);
                     let inside = oc2.cmple(r2);
-                    let ahead = b.cmpgt(Vec4::ZERO) & (oc2 * dd - b * b).cmple(r2 * dd);
+                    let ahead = b.cmpgt(Vec4::ZERO) & passes_within(oc2, b, dd, r2);
                     any |= inside | ahead;
                 }
             }
@@ -973,8 +1004,8 @@ fn surface_spheres(tris: &[Triangle], surface: &[u32]) -> Vec<[Vec4; 4]> {
     spheres
         .chunks(4)
         .map(|q| {
-            // Padding: a sphere of radius −1 (r² < 0) that nothing is inside or near.
-            let at = |k: usize| q.get(k).copied().unwrap_or((Vec3::ZERO, -1.0));
+            // Padding: a sphere of r² = −∞ that nothing is inside or near, however far.
+            let at = |k: usize| q.get(k).copied().unwrap_or((Vec3::ZERO, f32::NEG_INFINITY));
             [
                 Vec4::new(at(0).0.x, at(1).0.x, at(2).0.x, at(3).0.x),
                 Vec4::new(at(0).0.y, at(1).0.y, at(2).0.y, at(3).0.y),
@@ -995,6 +1026,22 @@ fn bounding_sphere(points: impl Iterator<Item = Vec3> + Clone) -> (Vec3, f32) {
     (c, points.map(|v| v.distance(c)).fold(0.0f32, f32::max))
 }
 
+/// The rounding [`passes_within`] allows for, relative to the squared distance of the
+/// sphere's centre from the ray's origin: `oc²·|d|² − b²` cancels two terms of that size,
+/// each within a few f32 ulps (1e-7) of its value, so a ray from far off could otherwise
+/// be judged to pass a small light it meets (a camera 40 units from a spot of radius 0.05
+/// missed 4 rays in 20 in a test of its rim).
+const LINE_ROUNDING: f32 = 1e-5;
+
+/// Whether a ray passes within `√r2` of a sphere's centre, from the centre's offset from
+/// the origin (`oc2 = |c − o|²`, `b = (c − o)·d`, `dd = |d|²`): `oc²·|d|² − b² ≤ r²·|d|²`
+/// with [`LINE_ROUNDING`] of `oc²` added to `r²`, so that it holds whenever the exact test
+/// does, however far off the origin.
+#[inline(always)]
+fn passes_within(oc2: Vec4, b: Vec4, dd: Vec4, r2: Vec4) -> BVec4A {
+    (oc2 * dd - b * b).cmple((r2 + Vec4::splat(LINE_ROUNDING) * oc2) * dd)
+}
+
 /// Whether the ray from `o` along `d` may meet any of the spheres.
 #[inline]
 fn may_meet(spheres: &[[Vec4; 4]], o: Vec3, d: Vec3) -> bool {
@@ -1010,7 +1057,7 @@ fn may_meet(spheres: &[[Vec4; 4]], o: Vec3, d: Vec3) -> bool {
         // Inside a sphere, or ahead of the ray and passing within its radius (the squared
         // distance of the centre from the line is oc² − b²/|d|²).
         let inside = oc2.cmple(*r2);
-        let ahead = b.cmpgt(Vec4::ZERO) & (oc2 * dd - b * b).cmple(*r2 * dd);
+        let ahead = b.cmpgt(Vec4::ZERO) & passes_within(oc2, b, dd, *r2);
         (inside | ahead).any()
     })
 }
@@ -1048,7 +1095,10 @@ impl FrameScene {
     /// from its planes ([`Hull::enter`]) and the triangles of the facet entered, the rest
     /// in the scene without it ([`FrameScene::intersect_leaving`]): the BVH's answer (the
     /// same triangle tests), with a camera ray's traversal of the whole BVH saved. Rays too
-    /// close to an edge or the origin's own surface to call traverse the BVH.
+    /// close to an edge or the origin's own surface to call traverse the BVH. The one
+    /// difference left: a ray through an edge that two triangles of one surface both take
+    /// gets the nearer here and the one the traversal meets first from the BVH, an ulp or
+    /// two apart (one ray in 150 000 aimed at edges in the tests).
     #[inline]
     pub fn intersect_outside(&self, o: Vec3, d: Vec3) -> Option<(f32, Vec3, u32)> {
         let whole = || self.hit(o, d);
@@ -1372,8 +1422,8 @@ pub fn extract_cancellable(
         .collect();
     let mut without: Vec<Option<Without>> = (0..surfaces.len()).map(|_| None).collect();
     if convex.len() <= MAX_WITHOUT && tris.len() <= MAX_WITHOUT_TRIANGLES {
-        // The largest coordinate of the scene, which bounds the origins of rays leaving a
-        // stone (for the fans' rounding).
+        // The largest coordinate of the scene (for the fans' rounding, to which a ray's
+        // origin adds its own).
         let extent = tris
             .iter()
             .flat_map(|t| [t.v0, t.v1, t.v2])
@@ -1631,6 +1681,23 @@ mod tests {
             // The four-lane test is not vacuous: it takes most random rays (half the rays
             // here; the other half aim just inside corners and edges, where it may decline).
             assert!(sure > rays / 4, "{shape:?}: {sure} of {rays}");
+            // Degenerate directions (a NaN from upstream, a zero vector) get the full
+            // search's answer from every guess too.
+            for d in [
+                Vec3::NAN,
+                Vec3::new(f32::NAN, 0.3, 0.1),
+                Vec3::ZERO,
+                Vec3::new(0.0, 0.0, f32::INFINITY),
+                Vec3::new(1e-30, 0.0, 0.0),
+            ] {
+                for guess in 0..planes {
+                    assert_eq!(
+                        hull.exit_near(centre, d, guess),
+                        hull.exit_index(centre, d),
+                        "{d}"
+                    );
+                }
+            }
         }
     }
 
