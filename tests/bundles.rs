@@ -386,7 +386,47 @@ fn cli_no_dispersion_profile_and_stats_keys() {
         text.lines().nth(1).unwrap().trim_end().ends_with('x'),
         "{text}"
     );
+    assert!(text.contains("ns/ray") && text.contains("ns/mono"), "{text}");
     assert!(!pdir.exists());
+}
+
+/// The profile's price columns are the constant render's tracing time per ray and the
+/// dispersive render's split time per monochromatic cast, per frame and over the frames.
+#[test]
+fn the_profile_prices_a_ray_of_each_render() {
+    use gemfire::output::stats::{profile_table, Counters, FrameRecord};
+    let record = |frame, seconds, rays, trace_ns, split_ns, mono_casts| FrameRecord {
+        frame,
+        width: 4,
+        height: 4,
+        spp: 1,
+        wavelengths: 9,
+        seconds,
+        build_seconds: 0.0,
+        mrays_per_s: 0.0,
+        caustic_seconds: 0.0,
+        counters: Counters {
+            rays,
+            trace_ns,
+            split_ns,
+            mono_casts,
+            splits: 7,
+            ..Default::default()
+        },
+    };
+    let rows = [
+        (0, record(0, 3.0, 900, 9000, 2000, 800), record(0, 1.0, 100, 5000, 0, 0)),
+        (1, record(1, 5.0, 900, 9000, 6000, 400), record(1, 2.0, 300, 3000, 0, 0)),
+    ];
+    let text = profile_table(&rows);
+    let cols = |line: &str| -> Vec<String> { line.split_whitespace().map(String::from).collect() };
+    let lines: Vec<&str> = text.lines().collect();
+    // frame, dispersive s, rays, constant s, rays, splits, ns/ray, ns/mono, overhead
+    assert_eq!(cols(lines[1])[6..], ["50.0", "2.5", "3.00x"], "{text}");
+    assert_eq!(cols(lines[2])[6..], ["10.0", "15.0", "2.50x"], "{text}");
+    // Totals: 8000 ns over 400 rays; 8000 ns over 1200 casts; 8 s over 3 s.
+    assert_eq!(cols(lines[3])[..1], ["total"], "{text}");
+    assert_eq!(cols(lines[3])[5..], ["14", "20.0", "6.7", "2.67x"], "{text}");
 }
 
 /// A white ray keeps a grey throughput until something spectral scales it. The same

@@ -465,41 +465,61 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
     out
 }
 
-/// The table of `gemfire profile`: per frame (number, dispersive record, constant-index
-/// record) the tracing seconds and rays of both renders and the overhead ratio
-/// time(dispersive) / time(constant), then the totals.
+/// The `gemfire profile` table: per frame (number, dispersive record, constant-index
+/// record) and in total, each render's tracing seconds and rays, the splits, the price of a
+/// ray (the constant render's tracing time per ray, and the
+/// dispersive render's time in splits per monochromatic cast: the two a user weighs when
+/// choosing N), and the overhead ratio time(dispersive) / time(constant).
 pub fn profile_table(rows: &[(u32, FrameRecord, FrameRecord)]) -> String {
     use std::fmt::Write;
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{:>6} {:>12} {:>13} {:>12} {:>13} {:>9} {:>9}",
-        "frame", "dispersive s", "rays", "constant s", "rays", "splits", "overhead"
+        "{:>6} {:>12} {:>13} {:>12} {:>13} {:>9} {:>8} {:>8} {:>9}",
+        "frame",
+        "dispersive s",
+        "rays",
+        "constant s",
+        "rays",
+        "splits",
+        "ns/ray",
+        "ns/mono",
+        "overhead"
     );
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
-    let (mut ds, mut cs, mut dr, mut cr, mut sp) = (0.0, 0.0, 0u64, 0u64, 0u64);
-    for (f, d, c) in rows {
+    let row = |out: &mut String, name: &str, d: (f64, &Counters), c: (f64, &Counters)| {
         let _ = writeln!(
             out,
-            "{f:>6} {:>12.3} {:>13} {:>12.3} {:>13} {:>9} {:>8.2}x",
-            d.seconds,
-            d.counters.rays,
-            c.seconds,
-            c.counters.rays,
-            d.counters.splits,
-            ratio(d.seconds, c.seconds)
+            "{name:>6} {:>12.3} {:>13} {:>12.3} {:>13} {:>9} {:>8.1} {:>8.1} {:>8.2}x",
+            d.0,
+            d.1.rays,
+            c.0,
+            c.1.rays,
+            d.1.splits,
+            ratio(c.1.trace_ns as f64, c.1.rays as f64),
+            ratio(d.1.split_ns as f64, d.1.mono_casts as f64),
+            ratio(d.0, c.0)
+        );
+    };
+    let (mut ds, mut cs) = (0.0, 0.0);
+    let (mut dc, mut cc) = (Counters::default(), Counters::default());
+    for (f, d, c) in rows {
+        row(
+            &mut out,
+            &f.to_string(),
+            (d.seconds, &d.counters),
+            (c.seconds, &c.counters),
         );
         ds += d.seconds;
         cs += c.seconds;
-        dr += d.counters.rays;
-        cr += c.counters.rays;
-        sp += d.counters.splits;
+        dc += d.counters;
+        cc += c.counters;
     }
+    row(&mut out, "total", (ds, &dc), (cs, &cc));
     let _ = writeln!(
         out,
-        "{:>6} {ds:>12.3} {dr:>13} {cs:>12.3} {cr:>13} {sp:>9} {:>8.2}x",
-        "total",
-        ratio(ds, cs)
+        "ns/ray: the constant render's tracing time (CPU, all threads) per ray; ns/mono: the \
+         dispersive render's time in splits per monochromatic cast."
     );
     out
 }
