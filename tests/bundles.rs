@@ -293,7 +293,9 @@ fn far_and_grazing_rays_from_outside_find_the_whole_bvhs_hit() {
             // Allowed: a ray through the shared edge of two triangles of one surface that
             // both take it, where the BVH keeps the one its traversal meets first and the
             // shortcut the nearer: the distances an ulp or two apart.
-            let (g, w) = (got.unwrap(), want.unwrap());
+            let (Some(g), Some(w)) = (got, want) else {
+                panic!("ray {i} from {o} along {d}: {got:?} against {want:?}");
+            };
             let normal = |b: [u32; 3]| Vec3::from_array(b.map(f32::from_bits));
             assert!(
                 g.2 == w.2 && g.0.abs_diff(w.0) <= 2 && normal(g.1).dot(normal(w.1)) > 1.0 - 1e-6,
@@ -386,7 +388,10 @@ fn cli_no_dispersion_profile_and_stats_keys() {
         text.lines().nth(1).unwrap().trim_end().ends_with('x'),
         "{text}"
     );
-    assert!(text.contains("ns/ray") && text.contains("ns/mono"), "{text}");
+    assert!(
+        text.contains("ns/ray") && text.contains("ns/mono"),
+        "{text}"
+    );
     assert!(!pdir.exists());
 }
 
@@ -415,8 +420,16 @@ fn the_profile_prices_a_ray_of_each_render() {
         },
     };
     let rows = [
-        (0, record(0, 3.0, 900, 9000, 2000, 800), record(0, 1.0, 100, 5000, 0, 0)),
-        (1, record(1, 5.0, 900, 9000, 6000, 400), record(1, 2.0, 300, 3000, 0, 0)),
+        (
+            0,
+            record(0, 3.0, 900, 9000, 2000, 800),
+            record(0, 1.0, 100, 5000, 0, 0),
+        ),
+        (
+            1,
+            record(1, 5.0, 900, 9000, 6000, 400),
+            record(1, 2.0, 300, 3000, 0, 0),
+        ),
     ];
     let text = profile_table(&rows);
     let cols = |line: &str| -> Vec<String> { line.split_whitespace().map(String::from).collect() };
@@ -426,7 +439,11 @@ fn the_profile_prices_a_ray_of_each_render() {
     assert_eq!(cols(lines[2])[6..], ["10.0", "15.0", "2.50x"], "{text}");
     // Totals: 8000 ns over 400 rays; 8000 ns over 1200 casts; 8 s over 3 s.
     assert_eq!(cols(lines[3])[..1], ["total"], "{text}");
-    assert_eq!(cols(lines[3])[5..], ["14", "20.0", "6.7", "2.67x"], "{text}");
+    assert_eq!(
+        cols(lines[3])[5..],
+        ["14", "20.0", "6.7", "2.67x"],
+        "{text}"
+    );
 }
 
 /// A white ray keeps a grey throughput until something spectral scales it. The same

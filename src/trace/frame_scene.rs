@@ -485,8 +485,10 @@ impl Hull {
             even = even.max(s(last));
         }
         let worst = even.max(odd);
-        // A NaN distance (a degenerate lane) is not sure.
-        let sure = den.cmpgt(Vec4::ZERO) & worst.cmple(Vec4::splat(-self.margin));
+        // A NaN distance or an infinite `t` (a degenerate lane) is not sure, as in
+        // `exit_near`.
+        let finite = t.abs().cmplt(Vec4::splat(f32::INFINITY));
+        let sure = den.cmpgt(Vec4::ZERO) & finite & worst.cmple(Vec4::splat(-self.margin));
         (sure.bitmask(), t)
     }
 
@@ -619,9 +621,12 @@ impl Hull {
         // Skimming a ridge to facet `j` from a neighbour `k`'s side, the ray passes the
         // ridge only (margin)·|n_j·d̂|/|n_k·d̂| ≥ (margin)·|n_j·d̂| outside the stone, where
         // the triangle test of `k` may take it (its rounding grows with the origin's
-        // distance): unsure unless that clearance is above the rounding.
+        // distance): unsure unless that clearance is above the rounding. (An inset that
+        // grows instead, so that only rays near a ridge were unsure, let through grazing
+        // rays from far off that the BVH's box tests lose: the shortcut must give the
+        // BVH's answer, so those go to it. From beyond about 17 times the stone's size,
+        // every camera ray does: a cost, not an error.) A NaN is unsure too.
         let grazing = -self.by_index[j].0.dot(d) * self.margin;
-        // (A NaN is unsure too.)
         let clear = self.triangle_rounding(o) * d.length();
         if grazing <= clear || grazing.is_nan() || clear.is_nan() {
             return Entry::Unsure;
