@@ -198,6 +198,8 @@ fn bad_cut_parameters_are_refused() {
         "Emerald(crown_deg: [])",
         "Emerald(corner: 0.6)",
         "Princess(table: 1.5)",
+        "Princess(ratio: 1.3)",
+        "Princess(table: 0.35)",
         "TruncatedCube(truncation: 0.7)",
         "QuartzCrystal(termination_deg: 90.0)",
         "HexPrism(radius: -1.0)",
@@ -259,11 +261,17 @@ fn the_princess_has_a_chevron_pavilion_to_its_culet() {
     // √(a² + b²)·tan(pavilion) below the girdle; the table lies where the side bezels reach
     // `table` of the width; every tier shows (45 facets); and the stone has the square's
     // mirror symmetries.
-    for (ron, ratio) in [("Princess()", 1.0f64), ("Princess(ratio: 1.25)", 1.25)] {
+    for (ron, ratio, table) in [
+        ("Princess()", 1.0f64, 0.7),
+        ("Princess(ratio: 1.25)", 1.25, 0.7),
+        ("Princess(table: 0.4)", 1.0, 0.4),
+        ("Princess(ratio: 1.25, table: 0.4)", 1.25, 0.4),
+        ("Princess(ratio: 1.25, table: 0.85)", 1.25, 0.85),
+    ] {
         let m = gem_mesh(&shape(ron)).unwrap();
         let (a, b, g) = (0.5, 0.5 / ratio, 0.03 * 0.5 / ratio);
         let culet = -g - (a * a + b * b).sqrt() * 42f64.to_radians().tan();
-        let table = g + b * (1.0 - 0.7) * 35f64.to_radians().tan();
+        let table = g + b * (1.0 - table) * 35f64.to_radians().tan();
         let (lo, hi) = m
             .positions
             .iter()

@@ -372,19 +372,35 @@ pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeErr
 ///   mains at `pavilion_deg`, which reach the culet. A tier appears where its
 ///   `tan q · dist` is the least: the side mains along the girdle, the chevrons in V's
 ///   between them and the corner mains. The tangents, 2.0, 1.25 and 1.06 of the corner
-///   main's (62°, 48°, 43.7° with 42° corner mains), were chosen so that every tier shows:
-///   seen from below, the side mains take 42 % of the stone's outline, the chevrons 30 %
-///   and 12 %, the corner mains 16 %.
+///   main's (61°, 48°, 43.7° with 42° corner mains), were chosen so that every tier shows:
+///   seen from below, the side mains take 41 % of the stone's outline, the chevrons 30 %
+///   and 13 %, the corner mains 16 %.
 /// - **Crown**: side bezels at `crown_deg`, upper girdles a third of the way to the
 ///   corner's azimuth at 0.6 of its tangent, and corner bezels (kites from the girdle's
 ///   corner to the table's) at 0.45 of it, under a table `table` of the width across its
-///   sides; seen from above the table takes 41 %, the bezels 37 %, the upper girdles 12 %,
+///   sides; seen from above the table takes 42 %, the bezels 36 %, the upper girdles 12 %,
 ///   the corners 10 %.
 ///
 /// On a rectangle (`ratio` > 1) the corner's azimuth is `atan(b/a)` and the tiers divide
-/// the angles either side of it in the same thirds.
+/// the angles either side of it in the same thirds. A princess is square or nearly: beyond
+/// 1.25 : 1 the long sides' second chevrons stop showing (from 1.3) and their first ones
+/// take the culet from the corner mains (from 1.45), and below a table of 0.4 the crown's
+/// kites and upper girdles meet under the table plane (at 0.36 on a square), so those
+/// are refused.
 pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
     let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
+    check(
+        "ratio",
+        f.ratio,
+        f.ratio <= 1.25,
+        "1 ≤ ratio ≤ 1.25 for a princess",
+    )?;
+    check(
+        "table",
+        f.table,
+        f.table >= 0.4,
+        "0.4 ≤ table < 0.9 for a princess",
+    )?;
     let crown = angle("crown_deg", f.crown_deg)?;
     let pav = angle("pavilion_deg", f.pavilion_deg)?;
     let (a, b) = (0.5, 0.5 / ratio);
