@@ -284,6 +284,7 @@ pub fn render_one_passes(
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
     run_systems(&mut scene.world, frame as f32);
+    crate::scene::overlap::warn_overlaps(&scene.world, frame);
     let fs = extract_cancellable(
         &scene.world,
         &scene.background,

@@ -17,6 +17,7 @@ mod measure;
 mod movie;
 mod optics;
 mod output;
+mod overlap;
 mod render;
 mod reports;
 mod resume;

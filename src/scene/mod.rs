@@ -7,5 +7,6 @@
 pub mod animation;
 pub mod components;
 pub mod limits;
+pub mod overlap;
 pub mod resolve;
 pub mod sequence;

@@ -397,7 +397,7 @@ pub fn warn_outside_range(name: &str, valid_nm: (f64, f64), used_nm: (f64, f64))
     }
     eprintln!(
         "warning: material {name:?} is valid for {:.0}–{:.0} nm but is used over {:.0}–{:.0} nm; \
-         its index is extrapolated outside that range, which holds {:.1} % of the eye's response",
+         its index is extrapolated outside that range, which holds {:.2} % of the eye's response",
         valid_nm.0,
         valid_nm.1,
         used_nm.0,
