@@ -505,7 +505,14 @@ fn main() -> ExitCode {
         Command::Check { sequence } => {
             match load(sequence.as_deref()).and_then(|(spec, file, base)| {
                 let text = sequence::to_ron(&spec);
-                resolve(spec, &file, &base).map(|_| text)
+                resolve(spec, &file, &base).map(|mut scene| {
+                    // The frames posed, to say which objects overlap where.
+                    for f in gemfire::scene::overlap::frames_to_scan(scene.spec.frames) {
+                        gemfire::scene::animation::run_systems(&mut scene.world, f as f32);
+                        gemfire::scene::overlap::warn_overlaps(&scene.world, f);
+                    }
+                    text
+                })
             }) {
                 Ok(text) => {
                     println!("{text}");

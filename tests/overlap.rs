@@ -124,4 +124,19 @@ fn a_render_warns_once_naming_the_pair_and_the_frame() {
         warnings[0].contains(r#""a" and "b" overlap in frame 2"#),
         "{err}"
     );
+    // `check` poses every frame and says the same before anything is rendered.
+    let r = util::gemfire(&["check", seq.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains(r#""a" and "b" overlap in frame 2"#), "{err}");
+}
+
+#[test]
+fn check_scans_every_frame_of_a_short_sequence_and_spreads_a_long_ones() {
+    use gemfire::scene::overlap::{frames_to_scan, MAX_SCANNED_FRAMES};
+    assert_eq!(frames_to_scan(3).collect::<Vec<_>>(), [0, 1, 2]);
+    let long: Vec<u32> = frames_to_scan(1_000_000).collect();
+    assert_eq!(long.len(), MAX_SCANNED_FRAMES as usize);
+    assert_eq!((long[0], *long.last().unwrap()), (0, 999_999));
+    assert!(long.windows(2).all(|w| w[0] < w[1]));
 }

@@ -186,3 +186,20 @@ pub fn warn_overlaps(world: &hecs::World, frame: u32) -> Vec<(String, String)> {
     }
     new
 }
+
+/// At most this many frames are posed by `gemfire check` to look for overlaps.
+pub const MAX_SCANNED_FRAMES: u32 = 10_000;
+
+/// The frames `gemfire check` poses: every one of a sequence of up to
+/// [`MAX_SCANNED_FRAMES`], else that many spread evenly from the first to the last (a
+/// render still checks each frame it renders).
+pub fn frames_to_scan(frames: u32) -> impl Iterator<Item = u32> {
+    let n = frames.min(MAX_SCANNED_FRAMES);
+    (0..n).map(move |k| {
+        if n == frames {
+            k
+        } else {
+            (k as u64 * (frames as u64 - 1) / (n as u64 - 1)) as u32
+        }
+    })
+}
