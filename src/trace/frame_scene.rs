@@ -485,10 +485,10 @@ impl Hull {
             even = even.max(s(last));
         }
         let worst = even.max(odd);
-        // A NaN distance or an infinite `t` (a degenerate lane) is not sure, as in
-        // `exit_near`.
-        let finite = t.abs().cmplt(Vec4::splat(f32::INFINITY));
-        let sure = den.cmpgt(Vec4::ZERO) & finite & worst.cmple(Vec4::splat(-self.margin));
+        // A NaN distance (a degenerate lane) is not sure, nor is a lane so nearly parallel
+        // to the plane that `t` could overflow (|num| is bounded by the scene's extent, far
+        // below 1e8), as `exit_near` is not sure of an infinite `t`.
+        let sure = den.cmpgt(Vec4::splat(1e-30)) & worst.cmple(Vec4::splat(-self.margin));
         (sure.bitmask(), t)
     }
 
