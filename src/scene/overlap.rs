@@ -33,9 +33,9 @@ struct Solid {
     radius: f32,
 }
 
-/// At most this many edge-pair axes are tried for one pair of objects (two brilliants
-/// take about 20 000); beyond it only the face normals are (which may call a pair that
-/// only nearly touches overlapping).
+/// At most this many edge-pair axes are tried for one pair of objects (two brilliants,
+/// 225 edge directions each, take about 51 000); beyond it only the face normals are
+/// (which may call a pair that only nearly touches overlapping).
 const MAX_EDGE_AXES: usize = 1 << 18;
 
 impl Solid {
