@@ -198,7 +198,7 @@ fn bad_cut_parameters_are_refused() {
         "Emerald(crown_deg: [])",
         "Emerald(corner: 0.6)",
         "Princess(table: 1.5)",
-        "Princess(ratio: 1.3)",
+        "Princess(ratio: 1.6)",
         "Princess(table: 0.35)",
         "TruncatedCube(truncation: 0.7)",
         "QuartzCrystal(termination_deg: 90.0)",
@@ -267,6 +267,9 @@ fn the_princess_has_a_chevron_pavilion_to_its_culet() {
         ("Princess(table: 0.4)", 1.0, 0.4),
         ("Princess(ratio: 1.25, table: 0.4)", 1.25, 0.4),
         ("Princess(ratio: 1.25, table: 0.85)", 1.25, 0.85),
+        ("Princess(ratio: 1.5)", 1.5, 0.7),
+        ("Princess(ratio: 1.5, table: 0.4)", 1.5, 0.4),
+        ("Princess(ratio: 1.5, table: 0.85)", 1.5, 0.85),
     ] {
         let m = gem_mesh(&shape(ron)).unwrap();
         let (a, b, g) = (0.5, 0.5 / ratio, 0.03 * 0.5 / ratio);

@@ -381,19 +381,19 @@ pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeErr
 ///   sides; seen from above the table takes 42 %, the bezels 36 %, the upper girdles 12 %,
 ///   the corners 10 %.
 ///
-/// On a rectangle (`ratio` > 1) the corner's azimuth is `atan(b/a)` and the tiers divide
-/// the angles either side of it in the same thirds. A princess is square or nearly: beyond
-/// 1.25 : 1 the long sides' second chevrons stop showing (from 1.3) and their first ones
-/// take the culet from the corner mains (from 1.45), and below a table of 0.4 the crown's
-/// kites and upper girdles meet under the table plane (at 0.36 on a square), so those
-/// are refused.
+/// On a rectangle (`ratio` > 1) the corner's azimuth is `atan(b/a)`, the tiers divide the
+/// angles either side of it in the same thirds, and each tier's tangent is scaled so that
+/// at the centre it lies as deep against the corner mains as on the square: the corner
+/// mains keep the culet and every tier shows up to 1.5 : 1 (beyond, the long sides' upper
+/// girdles vanish, by 2 : 1). Below a table of 0.4 the crown's kites and upper girdles
+/// meet under the table plane (at 0.36 on a square). Those are refused.
 pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
     let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
     check(
         "ratio",
         f.ratio,
-        f.ratio <= 1.25,
-        "1 ≤ ratio ≤ 1.25 for a princess",
+        f.ratio <= 1.5,
+        "1 ≤ ratio ≤ 1.5 for a princess",
     )?;
     check(
         "table",
@@ -410,6 +410,16 @@ pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
     // tangent over the corner tier's: the pavilion's and the crown's.
     let thirds = |k: f64| corner * k / 3.0;
     let other = |k: f64| PI / 2.0 - (PI / 2.0 - corner) * k / 3.0;
+    // A tier's tangent over the corner tier's, so that at the stone's centre it lies as deep
+    // against the corner tier as on the square, where the ratio is `scale` (a tier at ψ
+    // through the corner lies tan q·h(ψ) below the girdle at the centre, h the support,
+    // and the corner tier √(a² + b²)·tan q_c). On a square it is `scale` itself.
+    let reach = (a * a + b * b).sqrt();
+    let tier = |scale: f64, psi: f64, psi_on_square: f64| {
+        let on_square = 0.5 * (psi_on_square.cos() + psi_on_square.sin()) / 0.5f64.sqrt();
+        scale * on_square * reach / (a * psi.cos() + b * psi.sin())
+    };
+    let quarter = PI / 4.0;
     let pavilion_tiers = [(0.0, 2.0), (1.0, 1.25), (2.0, 1.06)];
     let crown_tiers = [(0.0, 1.0), (1.0, 0.6)];
     let mut p = vec![Plane {
@@ -439,10 +449,14 @@ pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
                 // The side tiers (k = 0) once per side: in the quadrants where the other
                 // sign is positive.
                 if k > 0.0 || quadrant.1 > 0.0 {
-                    push(thirds(k), tan * scale, up, quadrant, &mut p);
+                    let psi = thirds(k);
+                    let t = tan * tier(scale, psi, quarter * k / 3.0);
+                    push(psi, t, up, quadrant, &mut p);
                 }
                 if k > 0.0 || quadrant.0 > 0.0 {
-                    push(other(k), tan * scale, up, quadrant, &mut p);
+                    let psi = other(k);
+                    let t = tan * tier(scale, psi, PI / 2.0 - quarter * k / 3.0);
+                    push(psi, t, up, quadrant, &mut p);
                 }
             }
             let corner_scale = if up < 0.0 { 1.0 } else { 0.45 };
