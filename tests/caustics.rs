@@ -441,3 +441,78 @@ fn a_wide_beam_sends_its_photons_at_a_small_gem_with_the_right_power() {
         "deposited {y}, expected {want}"
     );
 }
+
+/// The prism's rainbow on the wall (lit by photons only), seen directly and through a thin
+/// window of N-BK7 close to the camera: the window splits every camera ray into strata,
+/// which see the caustic through the photon map's colour, so the wall's mean luminance
+/// through it is the window's transmission for light near its normal, (1 − R)/(1 + R) with
+/// R = ((n − 1)/(n + 1))² at n_D = 1.5168: 0.918. Strata that saw nothing of the caustic
+/// would leave the wall black through the window.
+#[test]
+fn a_caustic_seen_through_a_dispersive_window_is_dimmed_by_the_window_only() {
+    use glam::{EulerRot, Quat, Vec3};
+    let (eye, at) = (Vec3::new(0.97, -0.63, 1.6), Vec3::new(3.06, -2.01, 0.0));
+    let view = (at - eye).normalize();
+    let (x, y, z) = Quat::from_rotation_arc(Vec3::Y, view).to_euler(EulerRot::XYZ);
+    let centre = eye + view * 0.25;
+    let scene = |window: bool| {
+        let window = if window {
+            format!(
+                r#"(name: "window", shape: Slab(width: 0.6, height: 0.01, depth: 0.6),
+                    material: Dielectric(index: Preset("n-bk7")),
+                    transform: (translation: ({}, {}, {}), rotation_deg: ({}, {}, {}))),"#,
+                centre.x,
+                centre.y,
+                centre.z,
+                x.to_degrees(),
+                y.to_degrees(),
+                z.to_degrees()
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            r#"(name: "w", output: (resolution: (96, 54)),
+            tracer: (spp: 4, wavelengths: 12, max_depth: 8,
+                     caustics: Some(photons: 20000, radius: 0.02, passes: 2)),
+            camera: (position: ({}, {}, {}), target: ({}, {}, {}), fov_deg: 24.0),
+            lights: [(shape: Rect(width: 1.0, height: 0.02), cone_deg: 0,
+                      emission: (spectrum: D65, strength: Power(3.0)),
+                      transform: (translation: (-3.78, -2.45, 0.0)), target: (0.0, 0.0, 0.0))],
+            gems: [{window}
+                   (shape: Prism(apex_deg: 60.0, height: 1.2, length: 1.6),
+                    material: Dielectric(index: Preset("sf11"))),
+                   (shape: Slab(width: 3.0, height: 0.02, depth: 2.0),
+                    material: Diffuse(albedo: Constant(0.9)),
+                    transform: (translation: (3.06, -2.01, 0.0), rotation_deg: (0.0, 0.0, 56.64)))])"#,
+            eye.x, eye.y, eye.z, at.x, at.y, at.z
+        )
+    };
+    // The frame's mean XYZ.
+    let mean = |ron: &str| {
+        let (film, rec) = crate::util::render(ron, 0);
+        let m = gemfire::spectral::colour::xyz_to_srgb_matrix().inverse();
+        let sum = film.rgba.iter().fold(glam::DVec3::ZERO, |s, p| {
+            s + (m * Vec3::new(p[0], p[1], p[2])).as_dvec3()
+        });
+        (sum / film.rgba.len() as f64, rec)
+    };
+    let (direct, d) = mean(&scene(false));
+    let (through, t) = mean(&scene(true));
+    assert_eq!(d.counters.splits, 0, "seen directly, no camera ray splits");
+    assert!(
+        t.counters.splits > 96 * 54 * 4 / 2,
+        "the window splits the camera rays"
+    );
+    let r = ((1.5168f64 - 1.0) / (1.5168 + 1.0)).powi(2);
+    let want = (1.0 - r) / (1.0 + r);
+    // Luminance, and the rainbow's colour: X and Z as dimmed as Y.
+    let got = through / direct;
+    eprintln!("CAUSTIC {got} want {want} direct {direct}");
+    for (c, g) in ["X", "Y", "Z"].iter().zip(got.to_array()) {
+        assert!(
+            (g - want).abs() < 0.015,
+            "{c}: through / direct = {g}, want {want}"
+        );
+    }
+}

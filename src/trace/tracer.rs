@@ -29,7 +29,8 @@
 //!
 //! **Caustics.** With `tracer.caustics` on, a white ray's diffuse hit also adds the radiance
 //! of the frame's caustic photons near it ([`crate::trace::caustics`]): light that reached the
-//! surface through specular objects, which shadow rays cannot find. Lights may be spots
+//! surface through specular objects, which shadow rays cannot find. A stratum ray's does
+//! too, through the smooth spectrum of the map's colour (a caustic seen through a stone). Lights may be spots
 //! (their radiance weighted by the cone's profile, seen and in shadow rays) or collimated
 //! beams, whose direct light is one exact shadow ray back along the beam.
 //!
@@ -47,7 +48,7 @@ use glam::{BVec4A, Vec3, Vec4};
 
 use crate::output::stats::Counters;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
-use crate::spectral::colour::{cmf, xyz_smooth_product};
+use crate::spectral::colour::{cmf, xyz_smooth_product, xyz_to_linear_srgb};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
 use crate::spectral::spectrum::Smooth;
@@ -1507,6 +1508,17 @@ impl<'a> Tracer<'a> {
                     }
                 }
                 w.out.xyz += (weight * sum) * cmf(r.lambda);
+                // The caustic photons seen through a dispersive object. The map holds XYZ
+                // (albedo included), not spectra: a stratum ray sees it as the smooth
+                // spectrum of that colour in the environment's basis, whose XYZ is the
+                // map's, so the strata of a split add up to the caustic's colour (a line
+                // ray sees nothing of it, as of a map).
+                if let (Some(map), Mono::Band(b)) = (self.caustics, r.kind) {
+                    let c = xyz_to_linear_srgb(map.radiance(p, ns));
+                    if c != Vec3::ZERO {
+                        w.out.xyz += (r.throughput * b * basis().eval(c, r.lambda)) * cmf(r.lambda);
+                    }
+                }
             }
             Surface::Dielectric {
                 model,
