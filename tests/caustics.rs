@@ -444,10 +444,11 @@ fn a_wide_beam_sends_its_photons_at_a_small_gem_with_the_right_power() {
 
 /// The prism's rainbow on the wall (lit by photons only), seen directly and through a thin
 /// window of N-BK7 close to the camera: the window splits every camera ray into strata,
-/// which see the caustic through the photon map's colour, so the wall's mean luminance
-/// through it is the window's transmission for light near its normal, (1 − R)/(1 + R) with
-/// R = ((n − 1)/(n + 1))² at n_D = 1.5168: 0.918. Strata that saw nothing of the caustic
-/// would leave the wall black through the window.
+/// each of which gathers the photons of its own stratum, so the wall's mean X, Y and Z
+/// through it are the window's transmission for light near its normal, (1 − R)/(1 + R)
+/// with R = ((n − 1)/(n + 1))² at n_D = 1.5168: 0.919. Strata that saw nothing of the
+/// caustic would leave the wall black through the window; strata that saw every band's
+/// photons would see it N times too bright.
 #[test]
 fn a_caustic_seen_through_a_dispersive_window_is_dimmed_by_the_window_only() {
     use glam::{EulerRot, Quat, Vec3};

@@ -70,6 +70,19 @@ pub struct Photon {
     pub xyz: Vec3,
     /// The pass that traced it.
     pub pass: u32,
+    /// What it carries: [`WHITE`], or the stratum (0 to N − 1) or line (N + the index of its
+    /// wavelength in the frame's lines) a split made it.
+    pub band: u32,
+}
+
+/// [`Photon::band`] of a photon that never split (a smooth spectrum).
+pub const WHITE: u32 = u32::MAX;
+
+/// The stratum of wavelength `lambda` for bands of `width` nm from [`STRATA_NM`]'s start:
+/// the same arithmetic for a photon and a camera ray, so both place a wavelength alike.
+#[inline]
+pub fn stratum(lambda: f32, width: f32, strata: u32) -> u32 {
+    (((lambda - STRATA_NM.0) / width) as u32).min(strata - 1)
 }
 
 /// What the photon passes counted.
@@ -101,8 +114,8 @@ pub struct PhotonMap {
 enum Kind {
     /// White: a smooth throughput on its light's composite spectrum.
     White,
-    /// Monochromatic at this wavelength.
-    Mono(f32),
+    /// Monochromatic at this wavelength, in this [`Photon::band`].
+    Mono(f32, u32),
 }
 
 /// A photon in flight.
@@ -146,6 +159,31 @@ impl PhotonMap {
     /// The caustic radiance (XYZ) leaving a Lambertian point `x` with normal `n` (on the
     /// side the viewer is): the mean over passes of the disk-kernel estimates.
     pub fn radiance(&self, x: Vec3, n: Vec3) -> Vec3 {
+        let [all] = self.gather(x, n, |_| Some(0));
+        all
+    }
+
+    /// What a monochromatic ray of [`Photon::band`] `band` sees of the caustic at `x`: the
+    /// radiance (XYZ) of the photons of its own band, which a split made at its wavelengths,
+    /// and of the white photons, which carry a smooth spectrum.
+    pub fn radiance_of_band(&self, x: Vec3, n: Vec3, band: u32) -> (Vec3, Vec3) {
+        let [own, white] = self.gather(x, n, |b| match b {
+            WHITE => Some(1),
+            b if b == band => Some(0),
+            _ => None,
+        });
+        (own, white)
+    }
+
+    /// The disk-kernel estimates of `K` sums at once, a photon going to the sum
+    /// `which(band)` names (or none).
+    #[inline]
+    fn gather<const K: usize>(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        which: impl Fn(u32) -> Option<usize>,
+    ) -> [Vec3; K] {
         let r0 = 0.5 * self.cell;
         let lo = self.cell_of(x - Vec3::splat(r0));
         let hi = self.cell_of(x + Vec3::splat(r0));
@@ -165,7 +203,7 @@ impl PhotonMap {
         }
         let buckets = &mut buckets[..k];
         buckets.sort_unstable();
-        let mut sum = sums::Sums::new(self.radii2.len());
+        let mut sums: [sums::Sums; K] = std::array::from_fn(|_| sums::Sums::new(self.radii2.len()));
         let mut last = usize::MAX;
         for &b in buckets.iter() {
             if b == last {
@@ -176,15 +214,19 @@ impl PhotonMap {
             for ph in &self.photons[s..e] {
                 let d2 = ph.p.distance_squared(x);
                 if d2 <= self.radii2[ph.pass as usize] && ph.n.dot(n) > 0.5 {
-                    sum[ph.pass as usize] += ph.xyz;
+                    if let Some(i) = which(ph.band) {
+                        sums[i][ph.pass as usize] += ph.xyz;
+                    }
                 }
             }
         }
-        let mut l = Vec3::ZERO;
-        for (s, r2) in sum.iter().zip(&self.radii2) {
-            l += *s / (PI * PI * r2);
-        }
-        l / self.radii2.len() as f32
+        sums.map(|sum| {
+            let mut l = Vec3::ZERO;
+            for (s, r2) in sum.iter().zip(&self.radii2) {
+                l += *s / (PI * PI * r2);
+            }
+            l / self.radii2.len() as f32
+        })
     }
 }
 
@@ -339,6 +381,7 @@ fn grid(photons: Vec<Photon>, caustics: &CausticSettings) -> PhotonMap {
             n: Vec3::ZERO,
             xyz: Vec3::ZERO,
             pass: 0,
+            band: WHITE,
         };
         photons.len()
     ];
@@ -529,14 +572,19 @@ impl PhotonTracer<'_> {
                             }
                             v * factor
                         }
-                        Kind::Mono(l) => (f.weight * albedo.eval(l)) * cmf(l),
+                        Kind::Mono(l, _) => (f.weight * albedo.eval(l)) * cmf(l),
                     };
                     if xyz.is_finite() && xyz != Vec3::ZERO {
+                        let band = match f.kind {
+                            Kind::White => WHITE,
+                            Kind::Mono(_, band) => band,
+                        };
                         out.push(Photon {
                             p,
                             n: ns,
                             xyz,
                             pass,
+                            band,
                         });
                     }
                 }
@@ -553,7 +601,7 @@ impl PhotonTracer<'_> {
                             tp.mul_assign(reflectance);
                             white = Some(g);
                         }
-                        Kind::Mono(l) => {
+                        Kind::Mono(l, _) => {
                             g.weight *= reflectance.eval(l);
                             stack.push(g);
                         }
@@ -579,25 +627,29 @@ impl PhotonTracer<'_> {
                             // meets this same surface at its own index.
                             splits += 1;
                             let mut children = Vec::new();
+                            let strata = self.settings.wavelengths;
                             if !e.emission.smooth.is_zero() {
-                                for k in 0..self.settings.wavelengths {
+                                for k in 0..strata {
                                     let l = STRATA_NM.0 + (k as f32 + jitter) * self.band;
                                     let w = factor * self.band * e.emission.smooth.eval(l);
-                                    children.push((l, w * tp.eval(l)));
+                                    let band = stratum(l, self.band, strata);
+                                    children.push((l, w * tp.eval(l), band));
                                 }
                             }
                             for line in &e.emission.lines {
                                 let w = factor * line.weight * tp.eval(line.lambda);
-                                children.push((line.lambda, w));
+                                let at = self.fs.lines.iter().position(|&x| x == line.lambda);
+                                let band = at.map_or(WHITE, |i| strata + i as u32);
+                                children.push((line.lambda, w, band));
                             }
                             // Pushed in reverse so they are traced in wavelength order.
-                            for &(l, w) in children.iter().rev() {
+                            for &(l, w, band) in children.iter().rev() {
                                 if w <= 0.0 {
                                     continue;
                                 }
                                 let ior = model.n(l as f64) as f32;
                                 let g = Flight {
-                                    kind: Kind::Mono(l),
+                                    kind: Kind::Mono(l, band),
                                     weight: w,
                                     ..f
                                 };
@@ -610,7 +662,7 @@ impl PhotonTracer<'_> {
                         if let Some(h) = self.fresnel(&f, p, ns, entering, *n_const, &mut rng) {
                             white = Some(h);
                         }
-                    } else if let Kind::Mono(l) = f.kind {
+                    } else if let Kind::Mono(l, _) = f.kind {
                         let mut g = f;
                         if !entering {
                             if let Some(a) = absorption {

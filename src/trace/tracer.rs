@@ -29,8 +29,9 @@
 //!
 //! **Caustics.** With `tracer.caustics` on, a white ray's diffuse hit also adds the radiance
 //! of the frame's caustic photons near it ([`crate::trace::caustics`]): light that reached the
-//! surface through specular objects, which shadow rays cannot find. A stratum ray's does
-//! too, through the smooth spectrum of the map's colour (a caustic seen through a stone). Lights may be spots
+//! surface through specular objects, which shadow rays cannot find. A monochromatic ray's
+//! does too (a caustic seen through a stone): the photons of its own stratum or line, and
+//! the white photons through their colour. Lights may be spots
 //! (their radiance weighted by the cone's profile, seen and in shadow rays) or collimated
 //! beams, whose direct light is one exact shadow ray back along the beam.
 //!
@@ -52,7 +53,7 @@ use crate::spectral::colour::{cmf, xyz_smooth_product, xyz_to_linear_srgb};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
 use crate::spectral::spectrum::Smooth;
-use crate::trace::caustics::{mean_visible, PhotonMap};
+use crate::trace::caustics::{mean_visible, stratum, PhotonMap};
 use crate::trace::environment::{basis, Environment};
 use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Hull, Surface, STRATA_NM};
 use crate::trace::sampler::{Purpose, Sampler};
@@ -1508,15 +1509,25 @@ impl<'a> Tracer<'a> {
                     }
                 }
                 w.out.xyz += (weight * sum) * cmf(r.lambda);
-                // The caustic photons seen through a dispersive object. The map holds XYZ
-                // (albedo included), not spectra: a stratum ray sees it as the smooth
-                // spectrum of that colour in the environment's basis, whose XYZ is the
-                // map's, so the strata of a split add up to the caustic's colour (a line
-                // ray sees nothing of it, as of a map).
-                if let (Some(map), Mono::Band(b)) = (self.caustics, r.kind) {
-                    let c = xyz_to_linear_srgb(map.radiance(p, ns));
-                    if c != Vec3::ZERO {
-                        w.out.xyz += (r.throughput * b * basis().eval(c, r.lambda)) * cmf(r.lambda);
+                // The caustic photons seen through a dispersive object: those of this ray's
+                // own stratum or line, which a split made at its wavelengths (their XYZ is
+                // that band's light, albedo included), and the white ones, whose smooth
+                // spectrum a stratum ray sees through its colour in the environment's basis
+                // (clamped to the gamut, so never negative; a line ray sees none of it).
+                if let Some(map) = self.caustics {
+                    let strata = self.settings.wavelengths;
+                    let band = match r.kind {
+                        Mono::Band(b) => stratum(r.lambda, b, strata),
+                        Mono::Line(i) => strata + i,
+                    };
+                    let (own, white) = map.radiance_of_band(p, ns, band);
+                    w.out.xyz += r.throughput * own;
+                    if let Mono::Band(b) = r.kind {
+                        let c = xyz_to_linear_srgb(white).max(Vec3::ZERO);
+                        if c != Vec3::ZERO {
+                            w.out.xyz +=
+                                (r.throughput * b * basis().eval(c, r.lambda)) * cmf(r.lambda);
+                        }
                     }
                 }
             }
