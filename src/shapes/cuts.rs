@@ -382,11 +382,12 @@ pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeErr
 ///   the corners 10 %.
 ///
 /// On a rectangle (`ratio` > 1) the corner's azimuth is `atan(b/a)`, the tiers divide the
-/// angles either side of it in the same thirds, and each tier's tangent is scaled so that
-/// at the centre it lies as deep against the corner mains as on the square: the corner
-/// mains keep the culet and every tier shows up to 1.5 : 1 (beyond, the long sides' upper
-/// girdles vanish, by 2 : 1). Below a table of 0.4 the crown's kites and upper girdles
-/// meet under the table plane (at 0.36 on a square). Those are refused.
+/// angles either side of it in the same thirds, and each pavilion tier's tangent is scaled
+/// so that at the centre it lies as deep against the corner mains as on the square (so the
+/// side mains of the long and short sides differ in angle, and the corner mains keep the
+/// culet); the crown keeps its angles. Every tier shows up to 1.5 : 1, which is as far as
+/// the tests go, and with tables from 0.4 (below, the crown's kites and upper girdles meet
+/// under the table plane: at 0.36 on a square). Beyond either it is refused.
 pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
     let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
     check(
@@ -448,14 +449,23 @@ pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
             for &(k, scale) in tiers {
                 // The side tiers (k = 0) once per side: in the quadrants where the other
                 // sign is positive.
+                // The pavilion's tiers scaled to the rectangle; the crown's keep their
+                // angles (`crown_deg` is the bezels', and the table's width follows).
+                let scaled = |psi: f64, on_square: f64| {
+                    if up < 0.0 {
+                        tier(scale, psi, on_square)
+                    } else {
+                        scale
+                    }
+                };
                 if k > 0.0 || quadrant.1 > 0.0 {
                     let psi = thirds(k);
-                    let t = tan * tier(scale, psi, quarter * k / 3.0);
+                    let t = tan * scaled(psi, quarter * k / 3.0);
                     push(psi, t, up, quadrant, &mut p);
                 }
                 if k > 0.0 || quadrant.0 > 0.0 {
                     let psi = other(k);
-                    let t = tan * tier(scale, psi, PI / 2.0 - quarter * k / 3.0);
+                    let t = tan * scaled(psi, PI / 2.0 - quarter * k / 3.0);
                     push(psi, t, up, quadrant, &mut p);
                 }
             }
