@@ -638,9 +638,7 @@ impl PhotonTracer<'_> {
                             }
                             for line in &e.emission.lines {
                                 let w = factor * line.weight * tp.eval(line.lambda);
-                                let at = self.fs.lines.iter().position(|&x| x == line.lambda);
-                                let band = at.map_or(WHITE, |i| strata + i as u32);
-                                children.push((line.lambda, w, band));
+                                children.push((line.lambda, w, strata + line.index));
                             }
                             // Pushed in reverse so they are traced in wavelength order.
                             for &(l, w, band) in children.iter().rev() {
