@@ -22,6 +22,7 @@
 
 pub mod frames;
 pub mod input;
+pub mod once;
 pub mod output;
 pub mod render;
 pub mod scene;

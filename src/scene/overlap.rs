@@ -10,9 +10,6 @@
 //! of both and the cross products of an edge direction of each. The least overlap of the
 //! projections over those axes is how deep they interpenetrate.
 
-use std::collections::HashSet;
-use std::sync::Mutex;
-
 use glam::Vec3;
 
 use crate::scene::components::{Gem, Name, SpawnOrder, Transform};
@@ -167,16 +164,9 @@ pub fn overlapping(world: &hecs::World) -> Vec<(String, String)> {
 /// Says once per pair and process, naming the first frame it is seen in, that two objects
 /// of the posed world overlap. Returns the pairs newly reported.
 pub fn warn_overlaps(world: &hecs::World, frame: u32) -> Vec<(String, String)> {
-    static WARNED: Mutex<Option<HashSet<(String, String)>>> = Mutex::new(None);
-    let pairs = overlapping(world);
-    if pairs.is_empty() {
-        return pairs;
-    }
-    let mut guard = WARNED.lock().unwrap_or_else(|e| e.into_inner());
-    let set = guard.get_or_insert_with(HashSet::new);
-    let new: Vec<_> = pairs
+    let new: Vec<_> = overlapping(world)
         .into_iter()
-        .filter(|p| set.insert(p.clone()))
+        .filter(|(a, b)| crate::once::first_time(format!("overlap: {a:?} {b:?}")))
         .collect();
     for (a, b) in &new {
         eprintln!(

@@ -11,8 +11,7 @@
 //! 1.70–1.79, and its diamond Abbe number is 37 where measurement gives 55), so each
 //! `paper-*` preset keeps the table's n_D and V and therefore does not reproduce its DISP.
 
-use std::collections::HashSet;
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 
 use thiserror::Error;
 
@@ -389,10 +388,7 @@ pub fn warn_outside_range(name: &str, valid_nm: (f64, f64), used_nm: (f64, f64))
     if share < SHARE_WORTH_A_WARNING {
         return false;
     }
-    static WARNED: Mutex<Option<HashSet<String>>> = Mutex::new(None);
-    let mut guard = WARNED.lock().unwrap_or_else(|e| e.into_inner());
-    let set = guard.get_or_insert_with(HashSet::new);
-    if !set.insert(name.to_string()) {
+    if !crate::once::first_time(format!("material outside its data: {name}")) {
         return false;
     }
     eprintln!(
