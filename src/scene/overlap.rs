@@ -144,7 +144,11 @@ fn overlap(a: &Solid, b: &Solid) -> bool {
 /// sequence's order.
 pub fn overlapping(world: &hecs::World) -> Vec<(String, String)> {
     let mut q = world.query::<(&Gem, &Transform, &SpawnOrder, &Name)>();
-    let mut gems: Vec<_> = q.iter().collect();
+    let mut gems: Vec<_> = q.iter().filter(|g| !g.0.mesh.planes.is_empty()).collect();
+    if gems.len() < 2 {
+        // One stone (the usual turntable): no pair, and no solid to build each frame.
+        return Vec::new();
+    }
     gems.sort_by_key(|g| *g.2);
     let solids: Vec<Solid> = gems
         .into_iter()
