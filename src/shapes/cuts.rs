@@ -441,35 +441,36 @@ pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
         p.push(Plane::through(n, DVec3::new(sx * a, up * g, sz * b), facet));
         facet += 1;
     };
-    for (tiers, tan, up) in [
-        (&pavilion_tiers[..], pav.tan(), -1.0),
-        (&crown_tiers[..], crown.tan(), 1.0),
+    // Per side of the girdle: its tiers, the tangent of its corner tier, whether the tiers
+    // are scaled to the rectangle (the pavilion's are; the crown's keep their angles, since
+    // `crown_deg` is the bezels' and the table's width follows from it), and the corner
+    // tier's share of that tangent.
+    for (tiers, tan, up, scaled, corner_scale) in [
+        (&pavilion_tiers[..], pav.tan(), -1.0, true, 1.0),
+        (&crown_tiers[..], crown.tan(), 1.0, false, 0.45),
     ] {
+        let tangent = |scale: f64, psi: f64, on_square: f64| {
+            tan * if scaled {
+                tier(scale, psi, on_square)
+            } else {
+                scale
+            }
+        };
         for quadrant in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)] {
             for &(k, scale) in tiers {
                 // The side tiers (k = 0) once per side: in the quadrants where the other
                 // sign is positive.
-                // The pavilion's tiers scaled to the rectangle; the crown's keep their
-                // angles (`crown_deg` is the bezels', and the table's width follows).
-                let scaled = |psi: f64, on_square: f64| {
-                    if up < 0.0 {
-                        tier(scale, psi, on_square)
-                    } else {
-                        scale
-                    }
-                };
                 if k > 0.0 || quadrant.1 > 0.0 {
                     let psi = thirds(k);
-                    let t = tan * scaled(psi, quarter * k / 3.0);
+                    let t = tangent(scale, psi, quarter * k / 3.0);
                     push(psi, t, up, quadrant, &mut p);
                 }
                 if k > 0.0 || quadrant.0 > 0.0 {
                     let psi = other(k);
-                    let t = tan * scaled(psi, PI / 2.0 - quarter * k / 3.0);
+                    let t = tangent(scale, psi, PI / 2.0 - quarter * k / 3.0);
                     push(psi, t, up, quadrant, &mut p);
                 }
             }
-            let corner_scale = if up < 0.0 { 1.0 } else { 0.45 };
             push(corner, tan * corner_scale, up, quadrant, &mut p);
         }
     }
