@@ -10,7 +10,7 @@
 //!
 //! Every range is checked against the sequence before it is expanded, so a list like
 //! `0-4294967295` is refused at once instead of being materialised; the selection is never
-//! larger than the sequence (itself bounded by [`crate::scene::limits::MAX_FRAMES`]).
+//! larger than the sequence (itself bounded by [`crate::limits::MAX_FRAMES`]).
 
 use thiserror::Error;
 

@@ -20,8 +20,11 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod cancel;
+pub mod errors;
 pub mod frames;
 pub mod input;
+pub mod limits;
 pub mod once;
 pub mod output;
 pub mod render;

@@ -29,7 +29,8 @@ use crate::spectral::colour::xyz_to_srgb_matrix;
 use crate::trace::caustics::{self, PhotonStats};
 use crate::trace::frame_scene::{extract_cancellable, FrameScene};
 use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
-use crate::trace::tracer::{Scratch, Tracer, NEVER};
+use crate::cancel::NEVER;
+use crate::trace::tracer::{Scratch, Tracer};
 
 /// Tile edge in pixels.
 pub const TILE: u32 = 16;

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 use gemfire::spectral::colour::{xyz_smooth, xyz_to_linear_srgb};
-use gemfire::trace::environment::basis;
+use gemfire::scene::environment::basis;
 use glam::Vec3;
 
 use crate::util::{render, tempdir};

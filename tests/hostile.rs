@@ -222,7 +222,7 @@ fn too_many_lights_are_refused_naming_the_field() {
     let dir = tempdir();
     let light = "(shape: Rect(width: 0.1, height: 0.1), emission: (spectrum: D65, \
                  strength: Radiance(1.0)), transform: (translation: (0.0, 2.0, 0.0)))";
-    let lights = vec![light; gemfire::scene::limits::MAX_LIGHTS + 1].join(",");
+    let lights = vec![light; gemfire::limits::MAX_LIGHTS + 1].join(",");
     let text = valid("many").replace("gems:", &format!("lights: [{lights}], gems:"));
     std::fs::write(dir.path().join("many.ron"), text).unwrap();
     let (code, err) = run_in(dir.path(), &["check", "many.ron"]);

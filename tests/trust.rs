@@ -81,7 +81,7 @@ fn many_lights(n: usize, k: usize, resolution: (u32, u32), tracer: &str, gems: &
                 .map(|j| {
                     format!(
                         "({:.4}, 1.0)",
-                        400.0 + ((i * k + j) % gemfire::scene::limits::MAX_LINES) as f32 * 1.25
+                        400.0 + ((i * k + j) % gemfire::limits::MAX_LINES) as f32 * 1.25
                     )
                 })
                 .collect();

@@ -374,7 +374,7 @@ pub fn prism_wall(
         &fs,
         &scene.spec.tracer,
         &c,
-        &crate::trace::tracer::NEVER,
+        &crate::cancel::NEVER,
         &|_, _| {},
     )
     .ok_or("the photon pass was cut short")?;

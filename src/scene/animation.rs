@@ -11,7 +11,7 @@ use hecs::World;
 use crate::scene::components::{
     Aim, Camera, CameraRest, Keyframes, Orbit, RestPose, Transform, Turntable,
 };
-use crate::scene::resolve::euler;
+use crate::scene::components::euler;
 use crate::scene::sequence::{Interpolation, Key};
 
 /// Poses every entity for `frame`.

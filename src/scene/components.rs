@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{EulerRot, Mat4, Quat, Vec3};
 
 use crate::scene::sequence::{Interpolation, Key, Strength};
 use crate::shapes::Mesh;
@@ -170,4 +170,14 @@ pub struct Orbit {
     pub start_deg: f32,
     /// Speed.
     pub degrees_per_frame: f32,
+}
+
+/// Intrinsic XYZ Euler angles in degrees to a rotation.
+pub fn euler(deg: Vec3) -> Quat {
+    Quat::from_euler(
+        EulerRot::XYZ,
+        deg.x.to_radians(),
+        deg.y.to_radians(),
+        deg.z.to_radians(),
+    )
 }

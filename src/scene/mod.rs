@@ -6,7 +6,7 @@
 
 pub mod animation;
 pub mod components;
-pub mod limits;
+pub mod environment;
 pub mod overlap;
 pub mod resolve;
 pub mod sequence;

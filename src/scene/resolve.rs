@@ -7,14 +7,15 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use glam::{EulerRot, Quat, Vec3};
+use glam::Vec3;
 use hecs::World;
 
 use crate::scene::components::{
-    Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
+    euler, Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
     SpawnOrder, Transform, Turntable,
 };
-use crate::scene::limits::*;
+use crate::errors::{quote, show};
+use crate::limits::*;
 use crate::scene::sequence::{
     AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, LightSpec, MaterialSpec,
     SequenceError, SequenceSpec, SpectrumSpec, Strength, TransformSpec,
@@ -24,8 +25,8 @@ use crate::shapes::{emitter_mesh, gem_mesh, EmitterShape, Shape};
 use crate::spectral::colour::xyz;
 use crate::spectral::illuminant;
 use crate::spectral::spectrum::{Smooth, Spectrum};
-use crate::trace::environment::Environment;
-use crate::trace::frame_scene::STRATA_NM;
+use crate::scene::environment::Environment;
+use crate::spectral::spectrum::STRATA_NM;
 
 /// A checked sequence: its world at rest and the settings of the render.
 pub struct Scene {
@@ -296,27 +297,6 @@ impl Check<'_> {
     }
 }
 
-/// A user's text quoted for a message, cut to 40 characters so a huge value cannot make a
-/// huge message.
-fn quote(s: &str) -> String {
-    const KEEP: usize = 40;
-    match s.char_indices().nth(KEEP) {
-        Some((i, _)) => format!("{:?}… ({} bytes)", &s[..i], s.len()),
-        None => format!("{s:?}"),
-    }
-}
-
-/// A number for a message: plain when it reads well, in exponent form when it is very
-/// large or very small (`1e30`, not thirty-one digits).
-pub fn show(v: f32) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e6).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
 /// Why a camera pose cannot make an image, if it cannot.
 fn degenerate_camera(position: Vec3, target: Vec3, up: Vec3) -> Option<&'static str> {
     let view = target - position;
@@ -327,16 +307,6 @@ fn degenerate_camera(position: Vec3, target: Vec3, up: Vec3) -> Option<&'static 
         return Some("the view direction is parallel to camera.up (or up is zero)");
     }
     None
-}
-
-/// Intrinsic XYZ Euler angles in degrees to a rotation.
-pub fn euler(deg: Vec3) -> Quat {
-    Quat::from_euler(
-        EulerRot::XYZ,
-        deg.x.to_radians(),
-        deg.y.to_radians(),
-        deg.z.to_radians(),
-    )
 }
 
 /// Checks `spec` and spawns its world. `file` names the sequence in messages; relative
@@ -572,7 +542,7 @@ fn check_environment(
     spec: &SequenceSpec,
     base_dir: &Path,
 ) -> Result<Option<Arc<Environment>>, SequenceError> {
-    use crate::trace::environment::{builtin, read_exr};
+    use crate::scene::environment::{builtin, read_exr};
     let Some(e) = &spec.environment else {
         return Ok(None);
     };

@@ -49,7 +49,7 @@ pub struct SequenceSpec {
     pub environment: Option<EnvironmentSpec>,
 }
 
-/// An equirectangular environment map (the convention is in [`crate::trace::environment`]).
+/// An equirectangular environment map (the convention is in [`crate::scene::environment`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum EnvironmentSpec {

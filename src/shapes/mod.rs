@@ -112,7 +112,7 @@ pub enum MeshFileError {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ShapeError {
     /// A parameter out of its range.
-    #[error("{field} = {} is out of range: {why}", crate::scene::resolve::show(*value))]
+    #[error("{field} = {} is out of range: {why}", crate::errors::show(*value))]
     Parameter {
         /// Which parameter.
         field: &'static str,
@@ -456,9 +456,9 @@ pub(crate) fn check(
     }
 }
 
-/// A length: positive and within the bounds of [`crate::scene::limits`].
+/// A length: positive and within the bounds of [`crate::limits`].
 pub(crate) fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
-    use crate::scene::limits::{MAX_COORDINATE, MIN_LENGTH};
+    use crate::limits::{MAX_COORDINATE, MIN_LENGTH};
     check(field, v, v > 0.0, "must be positive")?;
     check(
         field,

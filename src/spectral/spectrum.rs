@@ -26,6 +26,8 @@ pub const LAMBDA_STEP: f32 = 5.0;
 pub const N_SAMPLES: usize = 95;
 /// Spikes are allowed in the range of the colour matching tables, 360–830 nm.
 pub const SPIKE_RANGE: (f32, f32) = (360.0, 830.0);
+/// The wavelength range the stratum rays of a split cover, nm.
+pub const STRATA_NM: (f32, f32) = (380.0, 780.0);
 
 /// Wavelength of smooth sample `i`, nm.
 #[inline]

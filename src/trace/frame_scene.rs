@@ -25,11 +25,8 @@ use crate::scene::sequence::Strength;
 use crate::spectral::colour::{cmf, xyz_smooth};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::spectrum::{Smooth, Spectrum};
-use crate::trace::environment::Environment;
+use crate::scene::environment::Environment;
 use crate::trace::fan::{Fan, FanHit};
-
-/// The wavelength range the stratum rays of a split cover, nm.
-pub const STRATA_NM: (f32, f32) = (380.0, 780.0);
 
 /// What a ray sees where it hits.
 #[derive(Clone, Debug)]
@@ -1262,7 +1259,7 @@ fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, 
 
 /// Builds the frame scene from the posed world.
 pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
-    extract_cancellable(world, background, aspect, &crate::trace::tracer::NEVER)
+    extract_cancellable(world, background, aspect, &crate::cancel::NEVER)
         .expect("a flag that is never raised does not cancel")
 }
 

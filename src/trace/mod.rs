@@ -5,7 +5,7 @@
 //! knows nothing of files or of the ECS world beyond the extraction.
 
 pub mod caustics;
-pub mod environment;
+pub mod counters;
 pub mod fan;
 pub mod frame_scene;
 pub mod sampler;

@@ -8,7 +8,7 @@
 //! directly by the area lights with stratified shadow rays and by the environment map (if
 //! any) with luminance-sampled shadow rays; emitters and the background or environment are
 //! seen directly or through specular chains. A ray leaving the scene sees the environment's
-//! texel as the spectrum `Σ c_k B_k` of [`crate::trace::environment`]: a white ray the XYZ of its
+//! texel as the spectrum `Σ c_k B_k` of [`crate::scene::environment`]: a white ray the XYZ of its
 //! throughput times it, a stratum ray its value at λ times the band, a line ray nothing.
 //!
 //! **Split once.** A white ray that meets a dispersive dielectric splits: its reflection
@@ -47,15 +47,17 @@ use std::time::Instant;
 
 use glam::{BVec4A, Vec3, Vec4};
 
-use crate::output::stats::Counters;
+use crate::cancel::NEVER;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
 use crate::spectral::colour::{cmf, xyz_smooth_product, xyz_to_linear_srgb};
 use crate::spectral::dispersion::IndexModel;
 use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
 use crate::spectral::spectrum::Smooth;
+use crate::trace::counters::Counters;
 use crate::trace::caustics::{mean_visible, stratum, PhotonMap};
-use crate::trace::environment::{basis, Environment};
-use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Hull, Surface, STRATA_NM};
+use crate::scene::environment::{basis, Environment};
+use crate::trace::frame_scene::{Cone, Emission, Emitter, FrameScene, Hull, Surface};
+use crate::spectral::spectrum::STRATA_NM;
 use crate::trace::sampler::{Purpose, Sampler};
 
 /// A white (polychromatic) ray and its throughput.
@@ -314,7 +316,7 @@ impl Sky {
     /// The radiance seen along `d` (per unit throughput, before cmf): the map's texel RGB
     /// weighted by B_k(λ), so `Σ c_k B_k(λ)` as [`Basis::eval`] computes it.
     ///
-    /// [`Basis::eval`]: crate::trace::environment::Basis::eval
+    /// [`Basis::eval`]: crate::scene::environment::Basis::eval
     #[inline]
     fn seen(self, env: Option<&Environment>, d: Vec3) -> f32 {
         match (self, env) {
@@ -449,9 +451,6 @@ struct Walk<'w> {
     /// Stratum jitter shared by every split of this sample.
     jitter: f32,
 }
-
-/// A stop flag that is never raised.
-pub static NEVER: AtomicUsize = AtomicUsize::new(0);
 
 /// Traces camera samples through one frame scene.
 pub struct Tracer<'a> {

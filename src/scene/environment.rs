@@ -45,7 +45,7 @@ use std::sync::OnceLock;
 use glam::{Mat3, Vec3, Vec3A, Vec4};
 
 use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
-use crate::scene::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
+use crate::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
 use crate::spectral::colour::{smooth_weights, XYZ_TO_LINEAR_SRGB};
 use crate::spectral::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
 
