@@ -13,7 +13,7 @@ use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{load, CausticSettings, TracerSettings};
 use gemfire::trace::caustics::build;
 use gemfire::trace::frame_scene::{extract, FrameScene};
-use gemfire::trace::tracer::NEVER;
+use gemfire::cancel::NEVER;
 
 /// Frame 0 of a sequence file with `photons` photons in one pass.
 fn frame(path: &str, photons: u32) -> (FrameScene, TracerSettings, CausticSettings) {

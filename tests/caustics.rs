@@ -5,7 +5,7 @@
 use gemfire::scene::animation::run_systems;
 use gemfire::trace::caustics::{build, PhotonMap, PhotonStats};
 use gemfire::trace::frame_scene::{extract, FrameScene};
-use gemfire::trace::tracer::NEVER;
+use gemfire::cancel::NEVER;
 
 use crate::util::scene;
 
