@@ -8,12 +8,13 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
 
+use gemfire::cancel::NEVER;
 use gemfire::scene::animation::run_systems;
 use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{load, CausticSettings, TracerSettings};
 use gemfire::trace::caustics::build;
-use gemfire::trace::frame_scene::{extract, FrameScene};
-use gemfire::cancel::NEVER;
+use gemfire::trace::extract::extract;
+use gemfire::trace::frame_scene::FrameScene;
 
 /// Frame 0 of a sequence file with `photons` photons in one pass.
 fn frame(path: &str, photons: u32) -> (FrameScene, TracerSettings, CausticSettings) {

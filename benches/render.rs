@@ -15,7 +15,7 @@ use gemfire::render::render_one;
 use gemfire::scene::animation::run_systems;
 use gemfire::scene::resolve::{resolve, Scene};
 use gemfire::scene::sequence::{parse, DEFAULT_SEQUENCE};
-use gemfire::trace::frame_scene::extract;
+use gemfire::trace::extract::extract;
 
 /// The default turntable at 160×90 with `wavelengths` per split; `None` replaces the
 /// diamond's Sellmeier law by its constant n_D (a regular, non-dispersive tracer).

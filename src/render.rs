@@ -14,6 +14,7 @@ use glam::Vec3;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
+use crate::cancel::NEVER;
 use crate::output::film::{
     frame_file_name, is_stale_temp, is_temp_of, read_complete_frame, temp_path, write_synced, Film,
 };
@@ -27,9 +28,9 @@ use crate::scene::resolve::Scene;
 use crate::scene::sequence::TracerSettings;
 use crate::spectral::colour::xyz_to_srgb_matrix;
 use crate::trace::caustics::{self, PhotonStats};
-use crate::trace::frame_scene::{extract_cancellable, FrameScene};
+use crate::trace::extract::extract_cancellable;
+use crate::trace::frame_scene::FrameScene;
 use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
-use crate::cancel::NEVER;
 use crate::trace::tracer::{Scratch, Tracer};
 
 /// Tile edge in pixels.

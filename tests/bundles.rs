@@ -156,7 +156,7 @@ fn rays_from_outside_find_the_whole_bvhs_hit() {
     use gemfire::scene::components::Gem;
     use glam::Vec3;
     let s = util::scene(BRILLIANT);
-    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 1.0);
+    let fs = gemfire::trace::extract::extract(&s.world, &s.background, 1.0);
     let corners: Vec<Vec3> = s
         .world
         .query::<&Gem>()
@@ -228,7 +228,7 @@ fn far_and_grazing_rays_from_outside_find_the_whole_bvhs_hit() {
                   transform: (translation: (0.0, 3.0, 0.0)), target: (0.0, 0.0, 0.0))],
         gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))])"#;
     let s = util::scene(ron);
-    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 1.0);
+    let fs = gemfire::trace::extract::extract(&s.world, &s.background, 1.0);
     let mesh = s.world.query::<&Gem>().iter().next().unwrap().mesh.clone();
     let mut rng = gemfire::trace::sampler::Sampler::photon(11, 0, 0);
     let mut u = || rng.next_photon();

@@ -2,10 +2,11 @@
 //! slab, a sodium beam's two lines through a prism, the prism's spectrum on a wall at the
 //! analytic deviations, and bit-identical photon maps whatever the thread count.
 
+use gemfire::cancel::NEVER;
 use gemfire::scene::animation::run_systems;
 use gemfire::trace::caustics::{build, PhotonMap, PhotonStats};
-use gemfire::trace::frame_scene::{extract, FrameScene};
-use gemfire::cancel::NEVER;
+use gemfire::trace::extract::extract;
+use gemfire::trace::frame_scene::FrameScene;
 
 use crate::util::scene;
 

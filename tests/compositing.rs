@@ -20,7 +20,7 @@ const TWO: &str = r#"(name: "two", output: (resolution: (40, 20)), tracer: (spp:
 fn z_is_the_camera_distance_and_id_tells_objects_from_background() {
     let (film, _) = render(TWO, 0);
     let s = scene(TWO);
-    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 2.0);
+    let fs = gemfire::trace::extract::extract(&s.world, &s.background, 2.0);
     let c = fs.camera;
     let (w, h) = (film.width, film.height);
     let (mut seen, mut checked) = ([0usize; 4], 0);

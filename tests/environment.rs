@@ -5,8 +5,8 @@
 use std::path::Path;
 use std::process::Command;
 
-use gemfire::spectral::colour::{xyz_smooth, xyz_to_linear_srgb};
 use gemfire::scene::environment::basis;
+use gemfire::spectral::colour::{xyz_smooth, xyz_to_linear_srgb};
 use glam::Vec3;
 
 use crate::util::{render, tempdir};

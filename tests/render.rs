@@ -234,7 +234,7 @@ fn thin_lens_rays_of_a_pixel_meet_on_the_focus_plane() {
             camera: (position: (0, 1, 6), target: (0, 0, 0), aperture: 0.2, focus_distance: 4.0),
             gems: [(shape: Cube(), material: Diffuse(albedo: Constant(0.5)))])"#,
     );
-    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 40.0 / 30.0);
+    let fs = gemfire::trace::extract::extract(&s.world, &s.background, 40.0 / 30.0);
     let settings = s.spec.tracer.clone();
     let tracer = gemfire::trace::tracer::Tracer::new(&fs, &settings);
     let c = fs.camera;

@@ -199,7 +199,7 @@ fn the_hull_exit_agrees_with_the_bvh() {
             gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")),
                     transform: (translation: (0.3, -0.2, 0.1), rotation_deg: (20, 35, -10), scale: 1.7))])"#,
     );
-    let fs = gemfire::trace::frame_scene::extract(&s.world, &s.background, 1.0);
+    let fs = gemfire::trace::extract::extract(&s.world, &s.background, 1.0);
     let gem = (0..fs.surfaces.len() as u32)
         .find(|&k| fs.hull(k).is_some())
         .unwrap();

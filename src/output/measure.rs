@@ -364,7 +364,7 @@ pub fn prism_wall(
     let spec = crate::scene::sequence::parse(&text, file).map_err(|e| e.to_string())?;
     let mut scene = crate::scene::resolve::resolve(spec, file, base).map_err(|e| e.to_string())?;
     crate::scene::animation::run_systems(&mut scene.world, 0.0);
-    let fs = crate::trace::frame_scene::extract(&scene.world, &scene.background, 1.0);
+    let fs = crate::trace::extract::extract(&scene.world, &scene.background, 1.0);
     let c = scene
         .spec
         .tracer

@@ -8,10 +8,10 @@
 use glam::{Mat3, Quat, Vec3};
 use hecs::World;
 
+use crate::scene::components::euler;
 use crate::scene::components::{
     Aim, Camera, CameraRest, Keyframes, Orbit, RestPose, Transform, Turntable,
 };
-use crate::scene::components::euler;
 use crate::scene::sequence::{Interpolation, Key};
 
 /// Poses every entity for `frame`.

@@ -10,12 +10,13 @@ use std::sync::Arc;
 use glam::Vec3;
 use hecs::World;
 
-use crate::scene::components::{
-    euler, Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit, RestPose,
-    SpawnOrder, Transform, Turntable,
-};
 use crate::errors::{quote, show};
 use crate::limits::*;
+use crate::scene::components::{
+    euler, Aim, Camera, CameraRest, Dielectric, Gem, Keyframes, Light, Material, Name, Orbit,
+    RestPose, SpawnOrder, Transform, Turntable,
+};
+use crate::scene::environment::Environment;
 use crate::scene::sequence::{
     AnimationSpec, CameraSpec, EmissionSpec, EnvironmentSpec, LightSpec, MaterialSpec,
     SequenceError, SequenceSpec, SpectrumSpec, Strength, TransformSpec,
@@ -24,9 +25,8 @@ use crate::shapes::obj::load_obj;
 use crate::shapes::{emitter_mesh, gem_mesh, EmitterShape, Shape};
 use crate::spectral::colour::xyz;
 use crate::spectral::illuminant;
-use crate::spectral::spectrum::{Smooth, Spectrum};
-use crate::scene::environment::Environment;
 use crate::spectral::spectrum::STRATA_NM;
+use crate::spectral::spectrum::{Smooth, Spectrum};
 
 /// A checked sequence: its world at rest and the settings of the render.
 pub struct Scene {

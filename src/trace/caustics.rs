@@ -49,9 +49,9 @@ use rayon::prelude::*;
 use crate::scene::sequence::{CausticSettings, TracerSettings};
 use crate::spectral::colour::{cmf, xyz_smooth_product};
 use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
+use crate::spectral::spectrum::STRATA_NM;
 use crate::spectral::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
 use crate::trace::frame_scene::{Cone, FrameScene, Surface};
-use crate::spectral::spectrum::STRATA_NM;
 use crate::trace::sampler::{mix64, Sampler};
 
 /// Photons per parallel work item: fixed, so the work split never depends on the threads.

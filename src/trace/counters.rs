@@ -83,4 +83,3 @@ impl AddAssign for Counters {
         self.bundle_lanes += o.bundle_lanes;
     }
 }
-

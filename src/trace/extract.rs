@@ -1,0 +1,308 @@
+//! Extraction: the posed ECS world flattened into the frame scene the tracer reads
+//! (bevy's render-world extraction, pbrt-v4's scene → aggregate step).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+use glam::Vec3;
+use hecs::World;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::rt_triangle::RtTriangle;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+
+use crate::scene::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
+use crate::scene::sequence::Strength;
+use crate::spectral::spectrum::{Smooth, Spectrum};
+use crate::trace::accel::{
+    bounding_sphere, fans_of, outside_of, surface_spheres, Without, MAX_WITHOUT,
+    MAX_WITHOUT_TRIANGLES,
+};
+use crate::trace::frame_scene::{CameraFrame, Cone, Emission, Emitter, FrameScene, Prim, Surface};
+use crate::trace::hull::Hull;
+
+/// BVH build settings. A gem is a few hundred triangles, so the build costs tens of
+/// microseconds and the BVH is rebuilt every frame. On the brilliant a BVH2 with up to 3
+/// triangles per leaf traced closest hits 17 % faster than obvhs's CWBVH (152 vs 184 ns per
+/// ray, BENCHMARKS.md), so the flat frame scene uses the BVH2.
+pub(crate) fn bvh_params() -> BvhBuildParams {
+    BvhBuildParams {
+        max_prims_per_leaf: 3,
+        ..BvhBuildParams::medium_build()
+    }
+}
+
+/// The posed entities with component `T`, in the order of the sequence file whatever the
+/// ECS storage order.
+pub(crate) fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(Transform, T)> {
+    let mut v: Vec<(SpawnOrder, Transform, T)> = world
+        .query::<(&SpawnOrder, &Transform, &T)>()
+        .iter()
+        .map(|(o, t, c)| (*o, *t, c.clone()))
+        .collect();
+    v.sort_by_key(|e| e.0);
+    v.into_iter().map(|(_, t, c)| (t, c)).collect()
+}
+
+/// Builds the frame scene from the posed world.
+pub fn extract(world: &World, background: &Spectrum, aspect: f32) -> FrameScene {
+    extract_cancellable(world, background, aspect, &crate::cancel::NEVER)
+        .expect("a flag that is never raised does not cancel")
+}
+
+/// [`extract`], abandoned (`None`) once `stop` is non-zero: polled between lights and
+/// between gems, so tens of thousands of them do not delay a signal. The BVH build of one
+/// huge mesh cannot be polled (obvhs has no hook), nor can a single mesh's transform; those
+/// are bounded by the mesh size the validation allows.
+pub fn extract_cancellable(
+    world: &World,
+    background: &Spectrum,
+    aspect: f32,
+    stop: &AtomicUsize,
+) -> Option<FrameScene> {
+    let cancelled = || stop.load(Ordering::Relaxed) != 0;
+    let mut tris: Vec<Triangle> = Vec::new();
+    let mut prims: Vec<Prim> = Vec::new();
+    let mut surfaces: Vec<Surface> = Vec::new();
+
+    // Distinct line wavelengths, in a fixed order.
+    let mut lines: Vec<f32> = background.spikes().iter().map(|s| s.lambda).collect();
+    let lights_in: Vec<(Transform, Light)> = in_spawn_order(world);
+    for (_, l) in &lights_in {
+        lines.extend(l.spectrum.spikes().iter().map(|s| s.lambda));
+    }
+    lines.sort_by(f32::total_cmp);
+    lines.dedup();
+
+    let push_mesh = |tris: &mut Vec<Triangle>,
+                     prims: &mut Vec<Prim>,
+                     t: &Transform,
+                     m: &crate::shapes::Mesh,
+                     surface: u32| {
+        let mat = t.matrix();
+        let mut out = Vec::with_capacity(m.triangles.len());
+        for i in 0..m.triangles.len() {
+            let [a, b, c] = m.corners(i).map(|p| mat.transform_point3(p));
+            let n = (b - a).cross(c - a);
+            if n.length_squared() == 0.0 {
+                continue;
+            }
+            tris.push(Triangle {
+                v0: a.into(),
+                v1: b.into(),
+                v2: c.into(),
+            });
+            prims.push(Prim {
+                normal: n.normalize(),
+                surface,
+            });
+            out.push([a, b, c]);
+        }
+        out
+    };
+
+    let mut lights = Vec::new();
+    let mut has_smooth_emission = !background.smooth.is_zero();
+    for (t, l) in &lights_in {
+        if cancelled() {
+            return None;
+        }
+        let surface = surfaces.len() as u32;
+        surfaces.push(Surface::Emitter {
+            light: lights.len() as u32,
+        });
+        let wt = push_mesh(&mut tris, &mut prims, t, &l.mesh, surface);
+        let areas: Vec<f32> = wt
+            .iter()
+            .map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length())
+            .collect();
+        let area: f32 = areas.iter().sum();
+        let mut acc = 0.0;
+        let cdf = areas
+            .iter()
+            .map(|a| {
+                acc += a / area;
+                acc
+            })
+            .collect();
+        let cone = Cone::of(l.cone_deg);
+        let radiance = match (l.strength, cone) {
+            (Strength::Radiance(r), _) => r,
+            (Strength::Power(p), Cone::Lambert) => p / (std::f32::consts::PI * area),
+            // A beam's emission is its irradiance across the beam.
+            (Strength::Power(p), Cone::Collimated) => p / area,
+            (Strength::Power(p), c) => p / (c.projected_solid_angle() * area),
+        };
+        let spectrum = l.spectrum.scale(radiance);
+        has_smooth_emission |= !spectrum.smooth.is_zero();
+        lights.push(Emitter {
+            emission: Emission::new(&spectrum, &lines),
+            normals: wt
+                .iter()
+                .map(|[a, b, c]| (*b - *a).cross(*c - *a).normalize())
+                .collect(),
+            tris: wt,
+            cdf,
+            area,
+            cone,
+            axis: (t.rotation * Vec3::NEG_Z).normalize(),
+        });
+    }
+
+    let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
+    let mut specular_bounds = Vec::new();
+    for (t, g) in &gems {
+        if cancelled() {
+            return None;
+        }
+        let surface = surfaces.len() as u32;
+        surfaces.push(match &g.material {
+            Material::Dielectric(d) => Surface::Dielectric {
+                hull: (!g.mesh.planes.is_empty())
+                    .then(|| Box::new(Hull::new(&g.mesh.planes, &g.mesh.positions, t))),
+                disperses: d.model.disperses(),
+                n_const: d.model.n(587.6) as f32,
+                n_grid: Box::new(Smooth::from_fn(|l| d.model.n(l as f64) as f32)),
+                absorption: d.absorption.map(Box::new),
+                model: d.model.clone(),
+            },
+            Material::Mirror { reflectance } => Surface::Mirror {
+                reflectance: Box::new(*reflectance),
+            },
+            Material::Diffuse { albedo } => Surface::Diffuse {
+                albedo: Box::new(*albedo),
+            },
+        });
+        let wt = push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
+        if !matches!(g.material, Material::Diffuse { .. }) && !wt.is_empty() {
+            let (c, r) = bounding_sphere(wt.iter().flatten().copied());
+            specular_bounds.push((c, r * (1.0 + 1e-4) + 1e-6));
+        }
+    }
+
+    if cancelled() {
+        return None;
+    }
+    let start = std::time::Instant::now();
+    let prims_in = prims.clone();
+    let (bvh, rt, prims) = if tris.is_empty() {
+        (None, Vec::new(), Vec::new())
+    } else {
+        let bvh = build_bvh2_from_tris(&tris, bvh_params(), &mut Duration::default());
+        let rt: Vec<RtTriangle> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| RtTriangle::from(&tris[i as usize]))
+            .collect();
+        let p: Vec<Prim> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| prims[i as usize])
+            .collect();
+        (Some(bvh), rt, p)
+    };
+    let convex: Vec<u32> = (0..surfaces.len() as u32)
+        .filter(|&i| {
+            matches!(
+                &surfaces[i as usize],
+                Surface::Dielectric { hull: Some(_), .. }
+            )
+        })
+        .collect();
+    let mut without: Vec<Option<Without>> = (0..surfaces.len()).map(|_| None).collect();
+    if convex.len() <= MAX_WITHOUT && tris.len() <= MAX_WITHOUT_TRIANGLES {
+        // The largest coordinate of the scene (for the fans' rounding, to which a ray's
+        // origin adds its own).
+        let extent = tris
+            .iter()
+            .flat_map(|t| [t.v0, t.v1, t.v2])
+            .fold(0.0f32, |m, v| m.max(v.abs().max_element()));
+        for &x in &convex {
+            let keep: Vec<usize> = (0..tris.len())
+                .filter(|&i| prims_in[i].surface != x)
+                .collect();
+            if keep.is_empty() {
+                continue;
+            }
+            let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
+            let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
+            let emitters_only = keep.iter().all(|&i| {
+                matches!(
+                    surfaces[prims_in[i].surface as usize],
+                    Surface::Emitter { .. }
+                )
+            });
+            let surface: Vec<u32> = keep.iter().map(|&i| prims_in[i].surface).collect();
+            let in_order: Vec<Triangle> = b
+                .primitive_indices
+                .iter()
+                .map(|&i| sub[i as usize])
+                .collect();
+            let prims: Vec<Prim> = b
+                .primitive_indices
+                .iter()
+                .map(|&i| prims_in[keep[i as usize]])
+                .collect();
+            without[x as usize] = Some(Without {
+                fans: fans_of(&in_order, &prims, extent),
+                emitters_only,
+                bounds: b.nodes[0].aabb,
+                spheres: surface_spheres(&sub, &surface),
+                tris: in_order.iter().map(RtTriangle::from).collect(),
+                prims,
+                bvh: b,
+            });
+        }
+    }
+    let outside = match convex[..] {
+        [x] if without[x as usize].is_some() => {
+            let (stone, ids): (Vec<Triangle>, Vec<u32>) = tris
+                .iter()
+                .zip(&prims_in)
+                .filter(|(_, p)| p.surface == x)
+                .map(|(t, p)| (*t, p.surface))
+                .unzip();
+            outside_of(x, &surfaces, (&rt, &prims), surface_spheres(&stone, &ids))
+        }
+        _ => None,
+    };
+    let bvh_seconds = start.elapsed().as_secs_f64();
+
+    let cam = world
+        .query::<&Camera>()
+        .iter()
+        .next()
+        .copied()
+        .expect("a resolved world has a camera");
+    let forward = (cam.target - cam.position).normalize();
+    let right = forward.cross(cam.up).normalize();
+    let up = right.cross(forward);
+
+    Some(FrameScene {
+        bvh,
+        tris: rt,
+        prims,
+        surfaces,
+        lights,
+        background: Emission::new(background, &lines),
+        environment: None,
+        lines,
+        has_smooth_emission,
+        camera: CameraFrame {
+            origin: cam.position,
+            forward,
+            right,
+            up,
+            tan_half: (cam.fov_deg.to_radians() / 2.0).tan(),
+            aspect,
+            aperture: cam.aperture,
+            focus: cam
+                .focus_distance
+                .unwrap_or(cam.position.distance(cam.target)),
+        },
+        specular_bounds,
+        bvh_seconds,
+        without,
+        outside,
+    })
+}

@@ -1,0 +1,603 @@
+//! Wavelength bundles: the monochromatic rays of one split that enter a convex stone,
+//! stepped together four lanes at a time, with the per-ray tracer's arithmetic.
+
+use glam::{BVec4A, Vec3, Vec4};
+
+use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
+use crate::spectral::spectrum::Smooth;
+use crate::trace::frame_scene::Surface;
+use crate::trace::hull::{direction_bin, Guesses, Hull};
+use crate::trace::mono::Sky;
+use crate::trace::tracer::{Bounce, Media, Mono, MonoRay, Tracer, Walk, ENTERED, OUTSIDE};
+
+/// The monochromatic rays of one split that entered a convex stone, traced together.
+///
+/// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
+/// two branches the reflection stays inside and the refraction leaves. So each lane's tree
+/// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
+/// and a step takes the lanes four at a time: the facet the lane before them left by is
+/// tested for all four at once ([`Hull::leaves_by4`]), a lane it does not take searches
+/// from a learned guess ([`Hull::exit_near`]), then Snell and Fresnel run on the four
+/// together, each with its own facet. Lanes that refract out leave the bundle: traced at
+/// once when only lights and sky lie beyond, else queued for the per-ray path in its order
+/// (they may meet anything); lanes that die (depth, weight) are dropped. Lanes hitting
+/// different facets need no splitting.
+///
+/// [`Hull::leaves_by4`]: crate::trace::frame_scene::Hull::leaves_by4
+/// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
+#[derive(Clone, Copy)]
+pub(crate) struct Bundle {
+    /// The stone (a convex dielectric's surface id).
+    pub(crate) inside: u32,
+    /// The origin all lanes share (the split point pushed inside).
+    pub(crate) origin: Vec3,
+    /// Depth of every lane.
+    pub(crate) depth: u32,
+    /// First lane in `Scratch::lanes`.
+    pub(crate) start: usize,
+    /// The mono stack's length when the bundle was made: it is traced when the stack is
+    /// back to this length, which is when the per-ray path would have reached its rays.
+    pub(crate) mono_len: usize,
+}
+
+/// One lane of a bundle: what changes from step to step.
+#[derive(Clone, Copy)]
+pub(crate) struct Lane {
+    pub(crate) o: Vec3,
+    pub(crate) d: Vec3,
+    pub(crate) weight: f32,
+    /// The lane's position in its split (the order the per-ray path pushed them), and the
+    /// index of its [`LaneConst`] from the bundle's first lane.
+    pub(crate) id: u32,
+    /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
+    /// direction, what its exit guess is learned from.
+    pub(crate) facet: u32,
+}
+
+/// One lane of a bundle: what it keeps from its split.
+#[derive(Clone, Copy)]
+pub(crate) struct LaneConst {
+    pub(crate) lambda: f32,
+    pub(crate) kind: Mono,
+    /// n(λ) of the stone, computed once at the split.
+    pub(crate) ior: f32,
+    /// What the lane sees of the sky per unit throughput, before `cmf`:
+    /// [`Tracer::mono_escape`]'s `seen` for a map without its texel, i.e. the band times the
+    /// three bases at λ (zero for a line), or the background's emission.
+    pub(crate) sky: Sky,
+    /// cmf(λ).
+    pub(crate) cmf: Vec3,
+}
+
+/// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
+/// as they die; their constants stay where the split put them (`consts[start + id]`).
+#[derive(Default)]
+pub(crate) struct Lanes {
+    pub(crate) lane: Vec<Lane>,
+    pub(crate) consts: Vec<LaneConst>,
+}
+
+/// One field of four lanes as a vector.
+#[inline(always)]
+pub(crate) fn gather(l: [&Lane; 4], f: impl Fn(&Lane) -> f32) -> Vec4 {
+    Vec4::new(f(l[0]), f(l[1]), f(l[2]), f(l[3]))
+}
+
+impl Lanes {
+    pub(crate) fn len(&self) -> usize {
+        self.lane.len()
+    }
+
+    pub(crate) fn truncate(&mut self, n: usize) {
+        self.lane.truncate(n);
+        self.consts.truncate(n);
+    }
+
+    pub(crate) fn push(&mut self, o: Vec3, d: Vec3, c: LaneConst, weight: f32, id: u32) {
+        self.lane.push(Lane {
+            o,
+            d,
+            weight,
+            id,
+            facet: ENTERED,
+        });
+        self.consts.push(c);
+    }
+
+    /// Origins and directions of the `g ≤ 4` lanes from `k`, as x, y and z vectors (the last
+    /// lane repeated to fill four); the origin is `shared` when the lanes still share it.
+    #[inline]
+    pub(crate) fn load4(&self, k: usize, g: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
+        let l = &self.lane[k..k + g];
+        let four = [&l[0], &l[1.min(g - 1)], &l[2.min(g - 1)], &l[g - 1]];
+        let o = match shared {
+            Some(o) => [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            None => [
+                gather(four, |l| l.o.x),
+                gather(four, |l| l.o.y),
+                gather(four, |l| l.o.z),
+            ],
+        };
+        let d = [
+            gather(four, |l| l.d.x),
+            gather(four, |l| l.d.y),
+            gather(four, |l| l.d.z),
+        ];
+        (o, d)
+    }
+
+    /// Moves lane `from` to `to` (`to ≤ from`) with its new ray: compaction in place,
+    /// order kept.
+    #[inline]
+    pub(crate) fn keep(
+        &mut self,
+        from: usize,
+        to: usize,
+        o: Vec3,
+        d: Vec3,
+        weight: f32,
+        facet: u32,
+    ) {
+        let id = self.lane[from].id;
+        self.lane[to] = Lane {
+            o,
+            d,
+            weight,
+            id,
+            facet,
+        };
+    }
+}
+
+/// What every lane of one bundle step shares.
+pub(crate) struct Step<'h> {
+    /// The stone.
+    pub(crate) inside: u32,
+    /// First lane in `Scratch::lanes`.
+    pub(crate) start: usize,
+    pub(crate) hull: &'h Hull,
+    pub(crate) absorption: Option<&'h Smooth>,
+    /// The origin of every lane, on the first step.
+    pub(crate) shared: Option<Vec3>,
+    /// Depth of every lane.
+    pub(crate) depth: u32,
+    /// Whether rays leaving the stone can only meet lights or the sky.
+    pub(crate) ends: bool,
+}
+
+impl Tracer<'_> {
+    /// Traces a wavelength bundle until every lane has left the stone or died: the rays
+    /// that refract out are queued on the mono stack in the order the per-ray path would
+    /// have traced them (lane by lane, last lane first, each lane's escapes in bounce
+    /// order), so diffuse hits beyond draw the same light samples. Every lane-step does what
+    /// [`Tracer::mono_ray`] does for a ray inside a convex stone, with the same arithmetic.
+    pub(crate) fn trace_bundle(&self, b: Bundle, w: &mut Walk) {
+        let s = self.scene;
+        let Surface::Dielectric {
+            absorption,
+            hull: Some(hull),
+            ..
+        } = &s.surfaces[b.inside as usize]
+        else {
+            unreachable!("bundles are made only inside convex dielectrics");
+        };
+        let start = b.start;
+        let ends = s.leaving_ends(b.inside);
+        let planes = hull.planes();
+        let mut shared = Some(b.origin);
+        let mut depth = b.depth;
+        w.scratch.escaped.clear();
+        loop {
+            let n = w.scratch.lanes.len() - start;
+            if n == 0 || self.cancelled() {
+                break;
+            }
+            w.n.rays += n as u64;
+            w.n.mono_casts += n as u64;
+            w.n.bundle_lanes += n as u64;
+            let st = Step {
+                inside: b.inside,
+                start,
+                hull,
+                absorption: absorption.as_deref(),
+                shared,
+                depth,
+                ends,
+            };
+            // Four lanes at a time against the facet of the lane before them, which the
+            // neighbouring wavelengths almost always share (the first group: the facet that
+            // rays leaving the first lane's last facet in about its direction last left
+            // by); a lane that facet does not take searches from that learned guess.
+            let learned_slot =
+                |lane: &Lane| Guesses::key(b.inside, lane.facet, direction_bin(lane.d));
+            let first = learned_slot(&w.scratch.lanes.lane[start]);
+            let mut guess = w.scratch.guesses.get(first, planes);
+            let mut kept = start;
+            for i in (0..n).step_by(4) {
+                let g = (n - i).min(4);
+                let k0 = start + i;
+                let sc = &mut *w.scratch;
+                if g <= 2 {
+                    // One or two lanes: the scalar search from the facet of the lane before
+                    // (four neighbours to a step) and the scalar step cost less than a
+                    // four-lane step with lanes of nothing; three lanes take the four-lane
+                    // one.
+                    for k in k0..k0 + g {
+                        let lane = w.scratch.lanes.lane[k];
+                        let o = shared.unwrap_or(lane.o);
+                        let exit = hull.exit_near(o, lane.d, guess);
+                        let (t, j) = exit.unwrap_or((f32::INFINITY, 0));
+                        if t.is_finite() {
+                            guess = j;
+                        }
+                        self.bundle_lane(&st, k, (t, j), &mut kept, w);
+                    }
+                    continue;
+                }
+                let (o4, d4) = sc.lanes.load4(k0, g, shared);
+                let mut tried = guess;
+                let (sure, t4) = hull.leaves_by4(o4, d4, tried);
+                let mut t = t4.max(Vec4::ZERO).to_array();
+                let mut facet = [tried; 4];
+                // Lanes `tried` does not take: the first searches from its learned guess,
+                // then the four lanes are tried again against the facet it found (lanes
+                // that have drifted apart share it in pairs or threes).
+                let mut pending = ((1u32 << g) - 1) & !sure;
+                while pending != 0 {
+                    let q = pending.trailing_zeros() as usize;
+                    pending &= pending - 1;
+                    let lane = sc.lanes.lane[k0 + q];
+                    let at = learned_slot(&lane);
+                    let o = shared.unwrap_or(lane.o);
+                    (t[q], facet[q]) = match hull.exit_near(o, lane.d, sc.guesses.get(at, planes)) {
+                        Some((t, j)) => {
+                            sc.guesses.set(at, j);
+                            (t, j)
+                        }
+                        None => (f32::INFINITY, 0),
+                    };
+                    if pending != 0 && t[q].is_finite() && facet[q] != tried {
+                        tried = facet[q];
+                        let (again, t4) = hull.leaves_by4(o4, d4, tried);
+                        let t4 = t4.max(Vec4::ZERO).to_array();
+                        let mut taken = again & pending;
+                        pending &= !taken;
+                        while taken != 0 {
+                            let r = taken.trailing_zeros() as usize;
+                            taken &= taken - 1;
+                            (t[r], facet[r]) = (t4[r], tried);
+                        }
+                    }
+                }
+                for q in g..4 {
+                    (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
+                }
+                if let Some(q) = (0..g).rev().find(|&q| t[q].is_finite()) {
+                    guess = facet[q];
+                }
+                if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
+                    self.bundle_lanes4(&st, k0, g, (o4, d4), (t, facet), &mut kept, w);
+                } else {
+                    for q in 0..g {
+                        self.bundle_lane(&st, k0 + q, (t[q], facet[q]), &mut kept, w);
+                    }
+                }
+            }
+            w.scratch.lanes.lane.truncate(kept);
+            shared = None;
+            depth += 1;
+        }
+        w.scratch.lanes.truncate(start);
+        // Popped last-pushed first: so pushed by lane, and within a lane deepest first. The
+        // escapes were recorded a step at a time (depth ascending), so a counting sort by
+        // lane, filling each lane's run from its end, gives that order in linear time (a
+        // comparison sort of them took a third of the bundle time at N = 27).
+        let sc = &mut *w.scratch;
+        let lanes = sc
+            .escaped
+            .iter()
+            .map(|e| e.0 as usize + 1)
+            .max()
+            .unwrap_or(0);
+        sc.run_end.clear();
+        sc.run_end.resize(lanes + 1, 0);
+        for e in &sc.escaped {
+            sc.run_end[e.0 as usize + 1] += 1;
+        }
+        for l in 0..lanes {
+            sc.run_end[l + 1] += sc.run_end[l];
+        }
+        // `run_end[l + 1]` is now the end of lane l's run; fill runs backwards.
+        sc.slot.clear();
+        sc.slot.resize(sc.escaped.len(), 0);
+        for (i, e) in sc.escaped.iter().enumerate() {
+            let end = &mut sc.run_end[e.0 as usize + 1];
+            *end -= 1;
+            sc.slot[*end as usize] = i as u32;
+        }
+        sc.mono
+            .extend(sc.slot.iter().map(|&i| sc.escaped[i as usize].2));
+        sc.escaped.clear();
+    }
+
+    /// One lane's step of a bundle: what [`Tracer::mono_ray`] does for a ray inside a
+    /// convex stone, from the exit found for lane `i`. The reflection stays in the bundle
+    /// (compacted to `kept`), the refraction leaves it.
+    pub(crate) fn bundle_lane(
+        &self,
+        st: &Step,
+        k: usize,
+        (t, facet): (f32, u32),
+        kept: &mut usize,
+        w: &mut Walk,
+    ) {
+        let l = &w.scratch.lanes;
+        let lane = l.lane[k];
+        let c = l.consts[st.start + lane.id as usize];
+        let r = MonoRay {
+            o: st.shared.unwrap_or(lane.o),
+            d: lane.d,
+            depth: st.depth,
+            inside: st.inside,
+            lambda: c.lambda,
+            kind: c.kind,
+            throughput: lane.weight,
+            left: OUTSIDE,
+        };
+        let (ior, id) = (c.ior, lane.id);
+        if !t.is_finite() {
+            self.mono_escape(&r, (c.sky, c.cmf), w);
+            return;
+        }
+        let normal = st.hull.plane(facet);
+        let p = r.o + t * r.d;
+        let entering = r.d.dot(normal) < 0.0;
+        let ns = if entering { normal } else { -normal };
+        let media = Media::at(st.inside, true, entering);
+        let refl = Bounce {
+            inside: media.reflected,
+            p,
+            ns,
+            d: reflect(r.d, ns),
+            depth: r.depth,
+        };
+        let mut weight = r.throughput;
+        if !entering {
+            if let Some(a) = st.absorption {
+                weight *= (-a.eval(r.lambda) * t).exp();
+            }
+        }
+        let eta = if entering { 1.0 / ior } else { ior };
+        // The children, reflection first as `mono_ray` queues them.
+        let mut children = [(refl, weight), (refl, 0.0)];
+        let count = match refract(r.d, ns, eta) {
+            None => {
+                w.n.tir += 1;
+                1
+            }
+            Some((dt, _)) => {
+                let f = fresnel_dielectric(-r.d.dot(ns), eta);
+                children[0].1 = weight * f;
+                children[1] = (
+                    Bounce {
+                        d: dt,
+                        inside: media.refracted,
+                        ..refl
+                    },
+                    weight * (1.0 - f),
+                );
+                2
+            }
+        };
+        for &(c, cw) in &children[..count] {
+            if !self.admit(w, c.depth, cw) {
+                continue;
+            }
+            if c.inside == st.inside {
+                // Stays in the stone: at most one child per lane, so `kept ≤ k`.
+                w.scratch.lanes.keep(k, *kept, c.origin(), c.d, cw, facet);
+                *kept += 1;
+            } else {
+                let out = MonoRay {
+                    o: c.origin(),
+                    d: c.d,
+                    inside: c.inside,
+                    depth: st.depth + 1,
+                    throughput: cw,
+                    left: st.inside,
+                    ..r
+                };
+                self.leave_bundle(st, id, out, w);
+            }
+        }
+    }
+
+    /// [`Tracer::bundle_lane`] for the `g ≤ 4` lanes from `k0`, with finite exit distances,
+    /// in a stone without absorption: the geometry, Snell and Fresnel four lanes at a time,
+    /// with the scalar path's arithmetic operation for operation (so the same bits), then
+    /// the children queued lane by lane in order.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn bundle_lanes4(
+        &self,
+        st: &Step,
+        k0: usize,
+        g: usize,
+        ([ox, oy, oz], [dx, dy, dz]): ([Vec4; 3], [Vec4; 3]),
+        (t, facet): ([f32; 4], [u32; 4]),
+        kept: &mut usize,
+        w: &mut Walk,
+    ) {
+        let l = &w.scratch.lanes;
+        let t = Vec4::from_array(t);
+        let (mx, my, mz) = if facet.iter().all(|&f| f == facet[0]) {
+            // One facet for all four (the common case): its normal in every lane.
+            let n = st.hull.plane(facet[0]);
+            (Vec4::splat(n.x), Vec4::splat(n.y), Vec4::splat(n.z))
+        } else {
+            let normal = facet.map(|f| st.hull.plane(f));
+            (
+                Vec4::from_array(normal.map(|n| n.x)),
+                Vec4::from_array(normal.map(|n| n.y)),
+                Vec4::from_array(normal.map(|n| n.z)),
+            )
+        };
+        let dn = dx * mx + dy * my + dz * mz;
+        if dn.cmplt(Vec4::ZERO).any() {
+            // Entering from inside (not met in a convex stone): the scalar path decides.
+            for q in 0..g {
+                self.bundle_lane(st, k0 + q, (t[q], facet[q]), kept, w);
+            }
+            return;
+        }
+        // Leaving: the normal on the ray's side is the inward one.
+        let (nx, ny, nz) = (-mx, -my, -mz);
+        let (px, py, pz) = (ox + t * dx, oy + t * dy, oz + t * dz);
+        // reflect(d, ns)
+        let dd = dx * nx + dy * ny + dz * nz;
+        let two_dd = Vec4::splat(2.0) * dd;
+        let (rx, ry, rz) = (dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz);
+        let four = std::array::from_fn(|q| &l.lane[k0 + q.min(g - 1)]);
+        let weight = gather(four, |l| l.weight);
+        let ior = |q: usize| l.consts[st.start + four[q].id as usize].ior;
+        let eta = Vec4::new(ior(0), ior(1), ior(2), ior(3));
+        let one = Vec4::ONE;
+        // refract(d, ns, eta)
+        let cos_i = -dd;
+        let sin2_t = eta * eta * (one - cos_i * cos_i).max(Vec4::ZERO);
+        let tir_mask = sin2_t.cmpge(one);
+        let tir = tir_mask.bitmask();
+        let cos_t = (one - sin2_t).sqrt();
+        let kk = eta * cos_i - cos_t;
+        let (tx, ty, tz) = (eta * dx + kk * nx, eta * dy + kk * ny, eta * dz + kk * nz);
+        let f = fresnel_dielectric4(cos_i, eta);
+        // Bounce::origin for both children.
+        let eps = Vec4::splat(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
+        let side = |ddot: Vec4| {
+            let up = ddot.cmpgt(Vec4::ZERO);
+            (
+                Vec4::select(up, nx, -nx) * eps,
+                Vec4::select(up, ny, -ny) * eps,
+                Vec4::select(up, nz, -nz) * eps,
+            )
+        };
+        let (ex, ey, ez) = side(rx * nx + ry * ny + rz * nz);
+        let refl_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
+        let refl_d = [rx, ry, rz].map(|v| v.to_array());
+        let (ex, ey, ez) = side(tx * nx + ty * ny + tz * nz);
+        let refr_o4 = [px + ex, py + ey, pz + ez];
+        let refr_o = refr_o4.map(|v| v.to_array());
+        let refr_d = [tx, ty, tz].map(|v| v.to_array());
+        let refl_w4 = Vec4::select(tir_mask, weight, weight * f);
+        let refr_w4 = weight * (one - f);
+        // The cut-offs of `admit` as masks, counted the same way: the reflection of every
+        // lane, the refraction of every lane that is not totally reflected.
+        let lanes = (1u32 << g) - 1;
+        let tir = tir & lanes;
+        let refracts = lanes & !tir;
+        w.n.tir += tir.count_ones() as u64;
+        let (keep, leave) = if st.depth + 1 > self.settings.max_depth {
+            w.n.cut_depth += (lanes.count_ones() + refracts.count_ones()) as u64;
+            (0, 0)
+        } else {
+            let min = Vec4::splat(self.settings.min_throughput);
+            let refl_cut = refl_w4.cmplt(min).bitmask() & lanes;
+            let refr_cut = refr_w4.cmplt(min).bitmask() & refracts;
+            w.n.cut_weight += (refl_cut.count_ones() + refr_cut.count_ones()) as u64;
+            (lanes & !refl_cut, refracts & !refr_cut)
+        };
+        let lane = |v: &[[f32; 4]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
+        let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
+        // Into a lights-only scene, the lanes that surely miss every light see the sky: its
+        // texels found four lanes at a time (the lanes that do not leave look along the
+        // first leaving lane, so every lookup is of a real direction).
+        let (env, mut sky_texel) = (self.scene.environment.as_deref(), None);
+        if st.ends && leave != 0 {
+            if let Some(env) = env {
+                let q0 = leave.trailing_zeros() as usize;
+                let leaving = BVec4A::from_array(std::array::from_fn(|q| leave & (1 << q) != 0));
+                let pick = |v: Vec4| Vec4::select(leaving, v, Vec4::splat(v[q0]));
+                sky_texel = Some(env.index4([pick(tx), pick(ty), pick(tz)]));
+            }
+        }
+        // Into a lights-only scene, the lanes the early outs show meet nothing, four at once.
+        let missing = if st.ends && leave != 0 {
+            self.scene
+                .misses_all_leaving4(st.inside, refr_o4, [tx, ty, tz])
+        } else {
+            0
+        };
+        // Lanes that leave first (their ids and constants are read before any slot is
+        // reused), then the kept ones compacted in order.
+        let mut m = leave;
+        while m != 0 {
+            let q = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let l = &w.scratch.lanes;
+            let id = l.lane[k0 + q].id;
+            let c = l.consts[st.start + id as usize];
+            let (o, d) = (lane(&refr_o, q), lane(&refr_d, q));
+            if missing & (1 << q) != 0 {
+                // What `mono_ray` does for a ray that meets nothing, with the same arithmetic.
+                w.n.rays += 1;
+                w.n.mono_casts += 1;
+                let seen = match (env, sky_texel) {
+                    (Some(env), Some(texel)) => c.sky.of_texel(env.at(texel[q])),
+                    _ => c.sky.seen(env, d),
+                };
+                w.out.xyz += (refr_w[q] * seen) * c.cmf;
+                continue;
+            }
+            let out = MonoRay {
+                o,
+                d,
+                depth: st.depth + 1,
+                inside: OUTSIDE,
+                lambda: c.lambda,
+                kind: c.kind,
+                throughput: refr_w[q],
+                left: st.inside,
+            };
+            self.leave_bundle(st, id, out, w);
+        }
+        if keep == 0b1111 {
+            // All four stay (the common case): a fixed loop of four.
+            let l = &mut w.scratch.lanes;
+            for q in 0..4 {
+                l.keep(
+                    k0 + q,
+                    *kept + q,
+                    lane(&refl_o, q),
+                    lane(&refl_d, q),
+                    refl_w[q],
+                    facet[q],
+                );
+            }
+            *kept += 4;
+            return;
+        }
+        let mut m = keep;
+        while m != 0 {
+            let q = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let (o, d) = (lane(&refl_o, q), lane(&refl_d, q));
+            w.scratch
+                .lanes
+                .keep(k0 + q, *kept, o, d, refl_w[q], facet[q]);
+            *kept += 1;
+        }
+    }
+
+    /// A ray refracted out of a bundle's stone: traced at once when only lights and sky lie
+    /// beyond, else kept to be queued in the per-ray order.
+    pub(crate) fn leave_bundle(&self, st: &Step, id: u32, out: MonoRay, w: &mut Walk) {
+        if st.ends {
+            // Nothing it meets spawns a ray or draws a sample: nothing to order. What it
+            // sees of the sky comes from the lane's constants.
+            let c = &w.scratch.lanes.consts[st.start + id as usize];
+            let seen = (c.sky, c.cmf);
+            self.mono_ray_seeing(out, || seen, w);
+        } else {
+            w.scratch.escaped.push((id, st.depth, out));
+        }
+    }
+}
