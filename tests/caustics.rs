@@ -518,3 +518,49 @@ fn a_caustic_seen_through_a_dispersive_window_is_dimmed_by_the_window_only() {
         );
     }
 }
+
+/// The baseline is a baseline: with `tracer.dispersion: false` no photon splits (before, the
+/// photons kept splitting while the camera's rays did not), every photon stays white, and
+/// the beam still reaches the wall through the prism at its constant index; with it on, the
+/// photons split. The frame's counters say the same.
+#[test]
+fn without_dispersion_neither_rays_nor_photons_split() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/sequences/prism-wall.ron");
+    let text = with_photons(&std::fs::read_to_string(path).unwrap(), 20_000);
+    for dispersion in [true, false] {
+        let (fs, mut t) = frame_scene(&text);
+        t.dispersion = dispersion;
+        let (film, n, _) = gemfire::render::render_frame_passes(
+            &fs,
+            &t,
+            0,
+            24,
+            16,
+            gemfire::render::Hooks::none(),
+            &|_, _| {},
+        )
+        .unwrap();
+        assert_eq!(film.rgba.len(), 24 * 16);
+        let k = t.caustics.unwrap();
+        let (map, st) = build(&fs, &t, &k, &NEVER, &|_, _| {}).unwrap();
+        let mono = map
+            .photons()
+            .iter()
+            .filter(|p| p.band != gemfire::trace::caustics::WHITE)
+            .count();
+        assert!(st.stored > 1000, "{st:?}");
+        assert_eq!(n.photon_splits, st.splits);
+        if dispersion {
+            assert!(
+                st.splits > 1000 && mono > 1000,
+                "{st:?}, {mono} monochromatic"
+            );
+        } else {
+            assert_eq!(
+                (st.splits, mono, n.splits, n.mono_rays),
+                (0, 0, 0, 0),
+                "{n:?}"
+            );
+        }
+    }
+}

@@ -48,11 +48,13 @@ use rayon::prelude::*;
 
 use crate::scene::sequence::{CausticSettings, TracerSettings};
 use crate::spectral::colour::{cmf, xyz_smooth_product};
-use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
+use crate::spectral::optics::reflect;
 use crate::spectral::spectrum::STRATA_NM;
 use crate::spectral::spectrum::{sample_wavelength, Smooth, N_SAMPLES};
 use crate::trace::frame_scene::{Cone, FrameScene, Surface};
+use crate::trace::interface::{absorbed, absorbed_smooth, interface, relative_index};
 use crate::trace::sampler::{mix64, Sampler};
+use crate::trace::wavelengths::{Mono, Wavelengths};
 
 /// Photons per parallel work item: fixed, so the work split never depends on the threads.
 const CHUNK: u32 = 4096;
@@ -78,13 +80,6 @@ pub struct Photon {
 
 /// [`Photon::band`] of a photon that never split (a smooth spectrum).
 pub const WHITE: u32 = u32::MAX;
-
-/// The stratum of wavelength `lambda` for bands of `width` nm from [`STRATA_NM`]'s start:
-/// the same arithmetic for a photon and a camera ray, so both place a wavelength alike.
-#[inline]
-pub fn stratum(lambda: f32, width: f32, strata: u32) -> u32 {
-    (((lambda - STRATA_NM.0) / width) as u32).min(strata - 1)
-}
 
 /// What the photon passes counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -321,7 +316,7 @@ pub fn build(
         fs,
         settings,
         n: caustics.photons,
-        band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
+        wavelengths: Wavelengths::of(settings),
         stop,
     };
     for pass in 0..caustics.passes {
@@ -436,7 +431,8 @@ struct PhotonTracer<'a> {
     settings: &'a TracerSettings,
     /// Photons per pass.
     n: u32,
-    band: f32,
+    /// Whether and where a white photon splits: the eye's rule.
+    wavelengths: Wavelengths,
     stop: &'a AtomicUsize,
 }
 
@@ -618,28 +614,25 @@ impl PhotonTracer<'_> {
                     if let Kind::White = f.kind {
                         if !entering {
                             if let Some(a) = absorption {
-                                for (v, k) in tp.0.iter_mut().zip(a.0.iter()) {
-                                    *v *= (-k * t).exp();
-                                }
+                                absorbed_smooth(&mut tp, a, t);
                             }
                         }
-                        if *disperses {
+                        let wl = &self.wavelengths;
+                        if wl.splits(*disperses) {
                             // Split: strata, then the light's own lines; each child then
                             // meets this same surface at its own index.
                             splits += 1;
                             let mut children = Vec::new();
-                            let strata = self.settings.wavelengths;
                             if !e.emission.smooth.is_zero() {
-                                for k in 0..strata {
-                                    let l = STRATA_NM.0 + (k as f32 + jitter) * self.band;
-                                    let w = factor * self.band * e.emission.smooth.eval(l);
-                                    let band = stratum(l, self.band, strata);
-                                    children.push((l, w * tp.eval(l), band));
+                                for (l, kind) in wl.strata(jitter) {
+                                    let w = factor * wl.band * e.emission.smooth.eval(l);
+                                    children.push((l, w * tp.eval(l), wl.band_of(l, kind)));
                                 }
                             }
                             for line in &e.emission.lines {
                                 let w = factor * line.weight * tp.eval(line.lambda);
-                                children.push((line.lambda, w, strata + line.index));
+                                let band = wl.band_of(line.lambda, Mono::Line(line.index));
+                                children.push((line.lambda, w, band));
                             }
                             // Pushed in reverse so they are traced in wavelength order.
                             for &(l, w, band) in children.iter().rev() {
@@ -665,7 +658,7 @@ impl PhotonTracer<'_> {
                         let mut g = f;
                         if !entering {
                             if let Some(a) = absorption {
-                                g.weight *= (-a.eval(l) * t).exp();
+                                g.weight = absorbed(g.weight, a.eval(l), t);
                             }
                         }
                         let ior = model.n(l as f64) as f32;
@@ -690,13 +683,13 @@ impl PhotonTracer<'_> {
         ior: f32,
         rng: &mut Sampler,
     ) -> Option<Flight> {
-        let eta = if entering { 1.0 / ior } else { ior };
-        let d = match refract(f.d, ns, eta) {
-            None => reflect(f.d, ns),
+        let ev = interface(f.d, ns, relative_index(ior, entering), 1.0);
+        let d = match ev.refracted {
+            None => ev.reflected,
+            // Reflected with probability F: the reflection's weight, the event's being 1.
             Some((dt, _)) => {
-                let fr = fresnel_dielectric(-f.d.dot(ns), eta);
-                if rng.next_photon() < fr {
-                    reflect(f.d, ns)
+                if rng.next_photon() < ev.reflected_weight {
+                    ev.reflected
                 } else {
                     dt
                 }

@@ -3,12 +3,14 @@
 
 use glam::{BVec4A, Vec3, Vec4};
 
-use crate::spectral::optics::{fresnel_dielectric, fresnel_dielectric4, reflect, refract};
+use crate::spectral::optics::reflect;
 use crate::spectral::spectrum::Smooth;
 use crate::trace::frame_scene::Surface;
 use crate::trace::hull::{direction_bin, Guesses, Hull};
+use crate::trace::interface::{absorbed, interface, interface4, relative_index};
 use crate::trace::mono::Sky;
-use crate::trace::tracer::{Bounce, Media, Mono, MonoRay, Tracer, Walk, ENTERED, OUTSIDE};
+use crate::trace::tracer::{Bounce, Media, MonoRay, Tracer, Walk, ENTERED, OUTSIDE};
+use crate::trace::wavelengths::Mono;
 
 /// The monochromatic rays of one split that entered a convex stone, traced together.
 ///
@@ -364,27 +366,25 @@ impl Tracer<'_> {
         let mut weight = r.throughput;
         if !entering {
             if let Some(a) = st.absorption {
-                weight *= (-a.eval(r.lambda) * t).exp();
+                weight = absorbed(weight, a.eval(r.lambda), t);
             }
         }
-        let eta = if entering { 1.0 / ior } else { ior };
+        let ev = interface(r.d, ns, relative_index(ior, entering), weight);
         // The children, reflection first as `mono_ray` queues them.
-        let mut children = [(refl, weight), (refl, 0.0)];
-        let count = match refract(r.d, ns, eta) {
+        let mut children = [(refl, ev.reflected_weight), (refl, 0.0)];
+        let count = match ev.refracted {
             None => {
                 w.n.tir += 1;
                 1
             }
-            Some((dt, _)) => {
-                let f = fresnel_dielectric(-r.d.dot(ns), eta);
-                children[0].1 = weight * f;
+            Some((dt, transmitted)) => {
                 children[1] = (
                     Bounce {
                         d: dt,
                         inside: media.refracted,
                         ..refl
                     },
-                    weight * (1.0 - f),
+                    transmitted,
                 );
                 2
             }
@@ -452,24 +452,15 @@ impl Tracer<'_> {
         // Leaving: the normal on the ray's side is the inward one.
         let (nx, ny, nz) = (-mx, -my, -mz);
         let (px, py, pz) = (ox + t * dx, oy + t * dy, oz + t * dz);
-        // reflect(d, ns)
-        let dd = dx * nx + dy * ny + dz * nz;
-        let two_dd = Vec4::splat(2.0) * dd;
-        let (rx, ry, rz) = (dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz);
         let four = std::array::from_fn(|q| &l.lane[k0 + q.min(g - 1)]);
         let weight = gather(four, |l| l.weight);
         let ior = |q: usize| l.consts[st.start + four[q].id as usize].ior;
+        // Leaving the stone, η = n(λ) / 1 in every lane.
         let eta = Vec4::new(ior(0), ior(1), ior(2), ior(3));
+        let ev = interface4([dx, dy, dz], [nx, ny, nz], eta, weight);
+        let ([rx, ry, rz], [tx, ty, tz]) = (ev.reflected, ev.refracted);
+        let tir = ev.tir.bitmask();
         let one = Vec4::ONE;
-        // refract(d, ns, eta)
-        let cos_i = -dd;
-        let sin2_t = eta * eta * (one - cos_i * cos_i).max(Vec4::ZERO);
-        let tir_mask = sin2_t.cmpge(one);
-        let tir = tir_mask.bitmask();
-        let cos_t = (one - sin2_t).sqrt();
-        let kk = eta * cos_i - cos_t;
-        let (tx, ty, tz) = (eta * dx + kk * nx, eta * dy + kk * ny, eta * dz + kk * nz);
-        let f = fresnel_dielectric4(cos_i, eta);
         // Bounce::origin for both children.
         let eps = Vec4::splat(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
         let side = |ddot: Vec4| {
@@ -487,8 +478,7 @@ impl Tracer<'_> {
         let refr_o4 = [px + ex, py + ey, pz + ez];
         let refr_o = refr_o4.map(|v| v.to_array());
         let refr_d = [tx, ty, tz].map(|v| v.to_array());
-        let refl_w4 = Vec4::select(tir_mask, weight, weight * f);
-        let refr_w4 = weight * (one - f);
+        let (refl_w4, refr_w4) = (ev.reflected_weight, ev.refracted_weight);
         // The cut-offs of `admit` as masks, counted the same way: the reflection of every
         // lane, the refraction of every lane that is not totally reflected.
         let lanes = (1u32 << g) - 1;

@@ -7,7 +7,9 @@
 //! (a convex stone's planes and exits), [`accel`] (closest hits and their shortcuts),
 //! [`fan`] (disk lights). The tracer: [`tracer`] (camera samples, the ray stacks),
 //! [`white`] (white rays and the split), [`mono`] (monochromatic rays), [`lanes`]
-//! (wavelength bundles), [`direct`] (direct light), [`sampler`], [`counters`]. Caustics:
+//! (wavelength bundles), [`direct`] (direct light), [`sampler`], [`counters`]. The physics
+//! every path shares: [`interface`] (Fresnel, Snell, total internal reflection, absorption)
+//! and [`wavelengths`] (whether and where a split sends light). Caustics:
 //! [`caustics`].
 
 pub mod accel;
@@ -18,8 +20,10 @@ pub mod extract;
 pub mod fan;
 pub mod frame_scene;
 pub mod hull;
+pub mod interface;
 pub mod lanes;
 pub mod mono;
 pub mod sampler;
 pub mod tracer;
+pub mod wavelengths;
 pub mod white;

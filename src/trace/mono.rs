@@ -5,10 +5,12 @@ use glam::Vec3;
 
 use crate::scene::environment::{basis, Environment};
 use crate::spectral::colour::{cmf, xyz_to_linear_srgb};
-use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
-use crate::trace::caustics::stratum;
+use crate::spectral::optics::reflect;
+use crate::trace::interface::{absorbed, interface, relative_index};
+use crate::trace::wavelengths::Mono;
+
 use crate::trace::frame_scene::{Emission, FrameScene, Surface};
-use crate::trace::tracer::{next_hit, Bounce, Media, Mono, MonoRay, Tracer, Walk, OUTSIDE};
+use crate::trace::tracer::{next_hit, Bounce, Media, MonoRay, Tracer, Walk, OUTSIDE};
 
 /// A lane's view of the sky, by what the scene has.
 #[derive(Clone, Copy)]
@@ -181,11 +183,7 @@ impl Tracer<'_> {
                 // spectrum a stratum ray sees through its colour in the environment's basis
                 // (clamped to the gamut, so never negative; a line ray sees none of it).
                 if let Some(map) = self.caustics {
-                    let strata = self.settings.wavelengths;
-                    let band = match r.kind {
-                        Mono::Band(b) => stratum(r.lambda, b, strata),
-                        Mono::Line(i) => strata + i,
-                    };
+                    let band = self.wavelengths.band_of(r.lambda, r.kind);
                     let (own, white) = map.radiance_of_band(p, ns, band);
                     w.out.xyz += r.throughput * own;
                     if let Mono::Band(b) = r.kind {
@@ -211,25 +209,24 @@ impl Tracer<'_> {
                 let mut weight = r.throughput;
                 if !entering {
                     if let Some(a) = absorption {
-                        weight *= (-a.eval(r.lambda) * t).exp();
+                        weight = absorbed(weight, a.eval(r.lambda), t);
                     }
                 }
                 let ior = model.n(r.lambda as f64) as f32;
-                let eta = if entering { 1.0 / ior } else { ior };
-                match refract(r.d, ns, eta) {
+                let ev = interface(r.d, ns, relative_index(ior, entering), weight);
+                match ev.refracted {
                     None => {
                         w.n.tir += 1;
-                        self.push_mono(w, &r, refl, weight);
+                        self.push_mono(w, &r, refl, ev.reflected_weight);
                     }
-                    Some((dt, _)) => {
-                        let f = fresnel_dielectric(-r.d.dot(ns), eta);
-                        self.push_mono(w, &r, refl, weight * f);
+                    Some((dt, transmitted)) => {
+                        self.push_mono(w, &r, refl, ev.reflected_weight);
                         let b = Bounce {
                             d: dt,
                             inside: media.refracted,
                             ..refl
                         };
-                        self.push_mono(w, &r, b, weight * (1.0 - f));
+                        self.push_mono(w, &r, b, transmitted);
                     }
                 }
             }

@@ -49,13 +49,14 @@ use glam::Vec3;
 
 use crate::cancel::NEVER;
 use crate::scene::sequence::{TracerSettings, WavelengthMode};
-use crate::spectral::spectrum::{Smooth, STRATA_NM};
+use crate::spectral::spectrum::Smooth;
 use crate::trace::caustics::PhotonMap;
 use crate::trace::counters::Counters;
 use crate::trace::frame_scene::FrameScene;
 use crate::trace::hull::Guesses;
 use crate::trace::lanes::{Bundle, Lanes};
 use crate::trace::sampler::{Purpose, Sampler};
+use crate::trace::wavelengths::{Mono, Wavelengths};
 
 /// A white (polychromatic) ray and its throughput.
 #[derive(Clone, Copy)]
@@ -85,15 +86,6 @@ pub(crate) enum Tp {
     Grey(f32),
     /// Index into `Scratch::spectra`.
     Spectral(u32),
-}
-
-/// What a monochromatic ray estimates.
-#[derive(Clone, Copy, PartialEq)]
-pub(crate) enum Mono {
-    /// A stratum ray: the smooth part over a band of this width (nm).
-    Band(f32),
-    /// A line ray: the emitters' line with this index in `FrameScene::lines`.
-    Line(u32),
 }
 
 /// A monochromatic ray.
@@ -188,7 +180,8 @@ pub(crate) struct Walk<'w> {
 pub struct Tracer<'a> {
     pub(crate) scene: &'a FrameScene,
     pub(crate) settings: &'a TracerSettings,
-    pub(crate) band: f32,
+    /// Whether and where splits send light.
+    pub(crate) wavelengths: Wavelengths,
     pub(crate) stop: &'a AtomicUsize,
     /// The frame's caustic photons, gathered at white rays' diffuse hits.
     pub(crate) caustics: Option<&'a PhotonMap>,
@@ -211,7 +204,7 @@ impl<'a> Tracer<'a> {
         Tracer {
             scene,
             settings,
-            band: (STRATA_NM.1 - STRATA_NM.0) / settings.wavelengths as f32,
+            wavelengths: Wavelengths::of(settings),
             stop,
             caustics: None,
         }

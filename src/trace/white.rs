@@ -8,16 +8,18 @@ use glam::Vec3;
 use crate::scene::environment::basis;
 use crate::spectral::colour::{cmf, xyz_smooth_product};
 use crate::spectral::dispersion::IndexModel;
-use crate::spectral::optics::{fresnel_dielectric, reflect, refract};
-use crate::spectral::spectrum::{Smooth, STRATA_NM};
+use crate::spectral::optics::reflect;
+use crate::spectral::spectrum::Smooth;
 use crate::trace::caustics::mean_visible;
 use crate::trace::frame_scene::{Emission, Surface};
 use crate::trace::hull::{direction_bin, Guesses};
+use crate::trace::interface::{absorbed_smooth, fresnel_dielectric, interface, relative_index};
 use crate::trace::lanes::{Bundle, LaneConst};
 use crate::trace::mono::Sky;
 use crate::trace::tracer::{
-    next_hit, offset, Bounce, Media, Mono, MonoRay, Tp, Tracer, Walk, WhiteRay, ENTERED, OUTSIDE,
+    next_hit, offset, Bounce, Media, MonoRay, Tp, Tracer, Walk, WhiteRay, ENTERED, OUTSIDE,
 };
+use crate::trace::wavelengths::Mono;
 
 impl Tracer<'_> {
     /// A white throughput as a spectrum.
@@ -141,23 +143,14 @@ impl Tracer<'_> {
                 if !entering {
                     if let Some(a) = absorption {
                         let mut full = self.spectrum(tp, w);
-                        for (v, k) in full.0.iter_mut().zip(a.0.iter()) {
-                            *v *= (-k * t).exp();
-                        }
+                        absorbed_smooth(&mut full, a, t);
                         tp = self.spectral(full, w);
                     }
                 }
                 let cos_i = -r.d.dot(ns);
-                let refl = Bounce {
-                    inside: media.reflected,
-                    p,
-                    ns,
-                    d: reflect(r.d, ns),
-                    depth: r.depth,
-                };
                 // Without dispersion (`tracer.dispersion: false`) the material keeps its
                 // constant index n_D and a white ray goes through it like glass.
-                if *disperses && self.settings.dispersion {
+                if self.wavelengths.splits(*disperses) {
                     let hit = SplitAt {
                         media,
                         p,
@@ -171,7 +164,14 @@ impl Tracer<'_> {
                     self.split(&hit, &full, model, n_grid, w);
                     return;
                 }
-                let eta = if entering { 1.0 / n_const } else { *n_const };
+                let ev = interface(r.d, ns, relative_index(*n_const, entering), 1.0);
+                let refl = Bounce {
+                    inside: media.reflected,
+                    p,
+                    ns,
+                    d: ev.reflected,
+                    depth: r.depth,
+                };
                 // What the children keep for their next hit: inside a convex stone, the
                 // facet reflected off; outside it, the stone (a ray moving off a convex
                 // stone, reflected or refracted, cannot meet it again).
@@ -181,21 +181,20 @@ impl Tracer<'_> {
                 } else {
                     ((facet, OUTSIDE), (ENTERED, stone))
                 };
-                match refract(r.d, ns, eta) {
+                match ev.refracted {
                     None => {
                         w.n.tir += 1;
                         self.push_white_from(w, refl, tp, off);
                     }
-                    Some((dt, _)) => {
-                        let f = fresnel_dielectric(cos_i, eta);
-                        let reflected = self.scaled(tp, f, w);
+                    Some((dt, transmitted)) => {
+                        let reflected = self.scaled(tp, ev.reflected_weight, w);
                         self.push_white_from(w, refl, reflected, off);
                         let b = Bounce {
                             d: dt,
                             inside: media.refracted,
                             ..refl
                         };
-                        let refracted = self.scaled(tp, 1.0 - f, w);
+                        let refracted = self.scaled(tp, transmitted, w);
                         self.push_white_from(w, b, refracted, out);
                     }
                 }
@@ -217,7 +216,7 @@ impl Tracer<'_> {
         // Reflection: one white ray with the exact Fresnel reflectance per wavelength.
         let mut refl = *tp;
         for (v, &ni) in refl.0.iter_mut().zip(n_grid.0.iter()) {
-            *v *= fresnel_dielectric(h.cos_i, if h.entering { 1.0 / ni } else { ni });
+            *v *= fresnel_dielectric(h.cos_i, relative_index(ni, h.entering));
         }
         let refl = self.spectral(refl, w);
         // Reflected off the outside of a convex stone, the ray cannot meet it again.
@@ -263,12 +262,11 @@ impl Tracer<'_> {
         let mut lane_id = 0u32;
         let mut spawn = |lambda: f32, kind: Mono, w: &mut Walk| {
             let ior = model.n(lambda as f64) as f32;
-            let eta = if h.entering { 1.0 / ior } else { ior };
-            let Some((dt, _)) = refract(h.d, h.ns, eta) else {
+            let ev = interface(h.d, h.ns, relative_index(ior, h.entering), tp.eval(lambda));
+            let Some((dt, weight)) = ev.refracted else {
                 w.n.tir += 1;
                 return;
             };
-            let weight = tp.eval(lambda) * (1.0 - fresnel_dielectric(h.cos_i, eta));
             w.n.mono_rays += 1;
             if let Mono::Line(_) = kind {
                 w.n.line_rays += 1;
@@ -302,12 +300,11 @@ impl Tracer<'_> {
             });
         };
         if s.has_smooth_emission {
-            for k in 0..self.settings.wavelengths {
+            for (lambda, kind) in self.wavelengths.strata(w.jitter) {
                 if self.cancelled() {
                     break;
                 }
-                let lambda = STRATA_NM.0 + (k as f32 + w.jitter) * self.band;
-                spawn(lambda, Mono::Band(self.band), w);
+                spawn(lambda, kind, w);
             }
         }
         for (i, &l) in s.lines.iter().enumerate() {
