@@ -119,7 +119,7 @@ enum Command {
     Measure(MeasureCmd),
     /// Render frames in memory with and without dispersion (interleaved, no files written)
     /// and print the time, the rays and the overhead ratio of splitting per frame.
-    Profile(Box<RenderArgs>),
+    Profile(Box<ProfileArgs>),
     /// Print every material preset with n at the Fraunhofer lines, V_D and DISP.
     Materials {
         /// Output format.
@@ -306,6 +306,18 @@ struct RenderArgs {
     no_dispersion: bool,
 }
 
+/// `gemfire profile`'s flags: the render's, and how many times to repeat each render.
+#[derive(clap::Args)]
+struct ProfileArgs {
+    #[command(flatten)]
+    render: RenderArgs,
+    /// Render each frame K times with and K times without dispersion, interleaved, and
+    /// print the median times and the overhead's range (1–1000).
+    #[arg(long, value_name = "K", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
+}
+
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("{s:?} is not WIDTHxHEIGHT");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
@@ -434,8 +446,25 @@ fn render(args: RenderArgs) -> ExitCode {
 }
 
 /// `gemfire profile`: each selected frame rendered in memory with dispersion, then with the
-/// constant index, one after the other, so machine noise hits both alike.
-fn profile(args: RenderArgs) -> ExitCode {
+/// constant index, one after the other (and `--repeat` times over), so machine noise hits
+/// both alike. The render's flags that change what is rendered are honoured; those that
+/// only concern files (`--out`, `--dry-run`, `--preview`, `--exposure`, `--overwrite`) are
+/// refused, since a profile writes nothing.
+fn profile(p: ProfileArgs) -> ExitCode {
+    let args = p.render;
+    let refused = [
+        (args.out.is_some(), "--out"),
+        (args.dry_run, "--dry-run"),
+        (args.preview, "--preview"),
+        (args.exposure != 0.0, "--exposure"),
+        (args.overwrite, "--overwrite"),
+    ];
+    if let Some((_, flag)) = refused.iter().find(|(on, _)| *on) {
+        return fail(
+            2,
+            format!("profile writes no files, so it cannot honour {flag}: render with it instead"),
+        );
+    }
     let stop = stop_flag();
     let (mut spec, file, base) = match load(args.sequence.as_deref()) {
         Ok(v) => v,
@@ -468,15 +497,29 @@ fn profile(args: RenderArgs) -> ExitCode {
         on_tile: &|_| {},
         stop: &stop,
     };
+    // A signal's own exit code: 130 for SIGINT, 143 for SIGTERM.
+    let interrupted = || {
+        let sig = stop.load(std::sync::atomic::Ordering::Relaxed);
+        fail(128 + sig.min(127) as u8, "interrupted")
+    };
     let mut rows = Vec::new();
     for &f in &frames {
-        let Some((_, d)) = pool.install(|| render_one(&mut dispersive, f, hooks)) else {
-            return fail(130, "interrupted");
+        let mut row = stats::ProfileRow {
+            frame: f,
+            dispersive: Vec::new(),
+            constant: Vec::new(),
         };
-        let Some((_, c)) = pool.install(|| render_one(&mut baseline, f, hooks)) else {
-            return fail(130, "interrupted");
-        };
-        rows.push((f, d, c));
+        for _ in 0..p.repeat {
+            let Some((_, d)) = pool.install(|| render_one(&mut dispersive, f, hooks)) else {
+                return interrupted();
+            };
+            let Some((_, c)) = pool.install(|| render_one(&mut baseline, f, hooks)) else {
+                return interrupted();
+            };
+            row.dispersive.push(d);
+            row.constant.push(c);
+        }
+        rows.push(row);
     }
     print!("{}", stats::profile_table(&rows));
     ExitCode::SUCCESS

@@ -371,9 +371,22 @@ fn cli_no_dispersion_profile_and_stats_keys() {
     let stats = std::fs::read_to_string(out.join("b.stats.jsonl")).unwrap();
     let v: serde_json::Value = serde_json::from_str(stats.lines().next().unwrap()).unwrap();
     assert_eq!(v["splits"].as_u64(), Some(0));
-    // profile prints both renders and the ratio, and writes nothing.
+    // profile writes nothing, so the flags that concern files are refused, naming the flag.
     let pdir = dir.path().join("p");
-    let r = util::gemfire(&["profile", seq_s, "--out", pdir.to_str().unwrap()]);
+    for flags in [
+        &["--out", pdir.to_str().unwrap()][..],
+        &["--dry-run"],
+        &["--preview"],
+        &["--overwrite"],
+        &["--exposure", "1"],
+    ] {
+        let r = util::gemfire(&[&["profile", seq_s][..], flags].concat());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(err.contains(flags[0]), "{flags:?}: {err}");
+    }
+    // It prints both renders and the ratio, and writes nothing.
+    let r = util::gemfire(&["profile", seq_s]);
     let text = String::from_utf8_lossy(&r.stdout);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(
@@ -393,6 +406,27 @@ fn cli_no_dispersion_profile_and_stats_keys() {
         "{text}"
     );
     assert!(!pdir.exists());
+    // Repeated: medians, and the overhead's range per frame and in total.
+    let r = util::gemfire(&["profile", seq_s, "--repeat", "3", "--spp", "1"]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(text.lines().next().unwrap().ends_with("range"), "{text}");
+    for line in text.lines().skip(1).take(2) {
+        let range = line.split_whitespace().last().unwrap();
+        let (lo, hi) = range.trim_end_matches('x').split_once('–').unwrap();
+        let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
+        let median: f64 = line
+            .split_whitespace()
+            .nth(8)
+            .unwrap()
+            .trim_end_matches('x')
+            .parse()
+            .unwrap();
+        assert!(lo <= median && median <= hi && lo > 0.0, "{line}");
+    }
+    assert!(text.contains("medians of 3 interleaved repeats"), "{text}");
+    let r = util::gemfire(&["profile", seq_s, "--repeat", "0"]);
+    assert_eq!(r.status.code(), Some(2));
 }
 
 /// The profile's price columns are the constant render's tracing time per ray and the
@@ -419,13 +453,18 @@ fn the_profile_prices_a_ray_of_each_render() {
             ..Default::default()
         },
     };
+    let row = |frame, d, c| gemfire::output::stats::ProfileRow {
+        frame,
+        dispersive: vec![d],
+        constant: vec![c],
+    };
     let rows = [
-        (
+        row(
             0,
             record(0, 3.0, 900, 9000, 2000, 800),
             record(0, 1.0, 100, 5000, 0, 0),
         ),
-        (
+        row(
             1,
             record(1, 5.0, 900, 9000, 6000, 400),
             record(1, 2.0, 300, 3000, 0, 0),

@@ -389,15 +389,39 @@ pub fn report(records: &[FrameRecord], format: Format) -> String {
     out
 }
 
-/// The `gemfire profile` table: per frame (number, dispersive record, constant-index
-/// record) and in total, each render's tracing seconds and rays, the splits, the price of a
-/// ray (the constant render's tracing time per ray, and the
-/// dispersive render's time in splits per monochromatic cast: the two a user weighs when
-/// choosing N), and the overhead ratio time(dispersive) / time(constant).
-pub fn profile_table(rows: &[(u32, FrameRecord, FrameRecord)]) -> String {
+/// The renders of one frame in `gemfire profile`: each repeat's dispersive and constant
+/// records, interleaved in that order.
+#[derive(Clone, Debug)]
+pub struct ProfileRow {
+    /// The frame.
+    pub frame: u32,
+    /// The dispersive render's record, once per repeat.
+    pub dispersive: Vec<FrameRecord>,
+    /// The constant-index render's record, once per repeat.
+    pub constant: Vec<FrameRecord>,
+}
+
+/// The median of `v` (the mean of the middle two for an even count); NaN if empty.
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+/// The table `gemfire profile` prints: per frame (and in total) the median times of the
+/// dispersive and the constant render over the repeats, their rays, the splits, the price of
+/// a ray of each, and the overhead (the median of the repeats' ratios); with more than one
+/// repeat, the overhead's range too, so that a user sees whether a difference is noise.
+pub fn profile_table(rows: &[ProfileRow]) -> String {
     use std::fmt::Write;
+    let repeats = rows.iter().map(|r| r.dispersive.len()).max().unwrap_or(0);
+    let spread = repeats > 1;
     let mut out = String::new();
-    let _ = writeln!(
+    let _ = write!(
         out,
         "{:>6} {:>12} {:>13} {:>12} {:>13} {:>9} {:>8} {:>8} {:>9}",
         "frame",
@@ -410,40 +434,68 @@ pub fn profile_table(rows: &[(u32, FrameRecord, FrameRecord)]) -> String {
         "ns/mono",
         "overhead"
     );
+    if spread {
+        let _ = write!(out, " {:>13}", "range");
+    }
+    out.push('\n');
     let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
-    let row = |out: &mut String, name: &str, d: (f64, &Counters), c: (f64, &Counters)| {
-        let _ = writeln!(
+    // One line: the median seconds of each render and the counters of its first repeat
+    // (every repeat counts the same rays; only the times differ), the ratios' median and range.
+    let row = |out: &mut String,
+               name: &str,
+               (ds, dc): (&[f64], &Counters),
+               (cs, cc): (&[f64], &Counters)| {
+        let ratios: Vec<f64> = ds.iter().zip(cs).map(|(d, c)| ratio(*d, *c)).collect();
+        let _ = write!(
             out,
             "{name:>6} {:>12.3} {:>13} {:>12.3} {:>13} {:>9} {:>8.1} {:>8.1} {:>8.2}x",
-            d.0,
-            d.1.rays,
-            c.0,
-            c.1.rays,
-            d.1.splits,
-            ratio(c.1.trace_ns as f64, c.1.rays as f64),
-            ratio(d.1.split_ns as f64, d.1.mono_casts as f64),
-            ratio(d.0, c.0)
+            median(ds),
+            dc.rays,
+            median(cs),
+            cc.rays,
+            dc.splits,
+            ratio(cc.trace_ns as f64, cc.rays as f64),
+            ratio(dc.split_ns as f64, dc.mono_casts as f64),
+            median(&ratios)
         );
+        if spread {
+            let lo = ratios.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = ratios.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let _ = write!(out, " {:>12}", format!("{lo:.2}–{hi:.2}x"));
+        }
+        out.push('\n');
     };
-    let (mut ds, mut cs) = (0.0, 0.0);
+    let secs = |v: &[FrameRecord]| -> Vec<f64> { v.iter().map(|r| r.seconds).collect() };
+    let first = |v: &[FrameRecord]| v.first().map(|r| r.counters).unwrap_or_default();
+    let (mut ds, mut cs) = (vec![0.0; repeats], vec![0.0; repeats]);
     let (mut dc, mut cc) = (Counters::default(), Counters::default());
-    for (f, d, c) in rows {
+    for r in rows {
+        let (d, c) = (secs(&r.dispersive), secs(&r.constant));
         row(
             &mut out,
-            &f.to_string(),
-            (d.seconds, &d.counters),
-            (c.seconds, &c.counters),
+            &r.frame.to_string(),
+            (&d, &first(&r.dispersive)),
+            (&c, &first(&r.constant)),
         );
-        ds += d.seconds;
-        cs += c.seconds;
-        dc += d.counters;
-        cc += c.counters;
+        for k in 0..repeats {
+            ds[k] += d.get(k).copied().unwrap_or(0.0);
+            cs[k] += c.get(k).copied().unwrap_or(0.0);
+        }
+        dc += first(&r.dispersive);
+        cc += first(&r.constant);
     }
-    row(&mut out, "total", (ds, &dc), (cs, &cc));
+    row(&mut out, "total", (&ds, &dc), (&cs, &cc));
     let _ = writeln!(
         out,
         "ns/ray: the constant render's tracing time (CPU, all threads) per ray; ns/mono: the \
          dispersive render's time in splits per monochromatic cast."
     );
+    if spread {
+        let _ = writeln!(
+            out,
+            "seconds and overhead: medians of {repeats} interleaved repeats; range: the \
+             overhead's smallest and largest."
+        );
+    }
     out
 }
