@@ -9,11 +9,9 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
 
 use gemfire::cancel::NEVER;
-use gemfire::scene::animation::run_systems;
 use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{load, CausticSettings, TracerSettings};
 use gemfire::trace::caustics::build;
-use gemfire::trace::extract::extract;
 use gemfire::trace::frame_scene::FrameScene;
 
 /// Frame 0 of a sequence file with `photons` photons in one pass.
@@ -21,8 +19,7 @@ fn frame(path: &str, photons: u32) -> (FrameScene, TracerSettings, CausticSettin
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
     let spec = load(&path).unwrap();
     let mut s = resolve(spec, "bench", path.parent().unwrap()).unwrap();
-    run_systems(&mut s.world, 0.0);
-    let fs = extract(&s.world, &s.background, 16.0 / 9.0).with_environment(s.environment.clone());
+    let fs = s.frame_scene(0, &NEVER).unwrap();
     let mut c = s.spec.tracer.caustics.unwrap();
     c.photons = photons;
     c.passes = 1;
@@ -60,8 +57,7 @@ fn noise(_: &mut Criterion) {
                   transform: (translation: (0, -1.05, 0)))])";
     let spec = gemfire::scene::sequence::parse(ron, "bench").unwrap();
     let mut s = resolve(spec, "bench", std::path::Path::new(".")).unwrap();
-    run_systems(&mut s.world, 0.0);
-    let fs = extract(&s.world, &s.background, 1.0);
+    let fs = s.frame_scene(0, &NEVER).unwrap();
     let t = s.spec.tracer.clone();
     let mut k = t.caustics.unwrap();
     for photons in [25_000u32, 50_000, 100_000, 200_000, 400_000, 800_000] {

@@ -12,10 +12,8 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use glam::Vec3;
 
 use gemfire::render::render_one;
-use gemfire::scene::animation::run_systems;
 use gemfire::scene::resolve::{resolve, Scene};
 use gemfire::scene::sequence::{parse, DEFAULT_SEQUENCE};
-use gemfire::trace::extract::extract;
 
 /// The default turntable at 160×90 with `wavelengths` per split; `None` replaces the
 /// diamond's Sellmeier law by its constant n_D (a regular, non-dispersive tracer).
@@ -34,8 +32,7 @@ pub fn turntable(wavelengths: Option<u32>) -> Scene {
 
 fn bvh(c: &mut Criterion) {
     let mut s = turntable(Some(9));
-    run_systems(&mut s.world, 0.0);
-    let fs = extract(&s.world, &s.background, 16.0 / 9.0);
+    let fs = s.frame_scene(0, &gemfire::cancel::NEVER).unwrap();
     // Rays from the camera toward points spread over the stone.
     let o = fs.camera.origin;
     let dirs: Vec<Vec3> = (0..1024)

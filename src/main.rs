@@ -551,7 +551,7 @@ fn main() -> ExitCode {
                 resolve(spec, &file, &base).map(|mut scene| {
                     // The frames posed, to say which objects overlap where.
                     for f in gemfire::scene::overlap::frames_to_scan(scene.spec.frames) {
-                        gemfire::scene::animation::run_systems(&mut scene.world, f as f32);
+                        scene.pose(f);
                         gemfire::scene::overlap::warn_overlaps(&scene.world, f);
                     }
                     text

@@ -23,12 +23,10 @@ use crate::output::progress::{self, stamped, FrameProgress};
 use crate::output::provenance::{settings_hash, Provenance};
 use crate::output::stats::{mrays, totals, upsert_record, Derived};
 use crate::output::stats::{Counters, FrameRecord};
-use crate::scene::animation::run_systems;
 use crate::scene::resolve::Scene;
 use crate::scene::sequence::TracerSettings;
 use crate::spectral::colour::xyz_to_srgb_matrix;
 use crate::trace::caustics::{self, PhotonStats};
-use crate::trace::extract::extract_cancellable;
 use crate::trace::frame_scene::FrameScene;
 use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::trace::tracer::{Scratch, Tracer};
@@ -285,15 +283,8 @@ pub fn render_one_passes(
 ) -> Option<(Film, FrameRecord)> {
     let (w, h) = scene.spec.output.resolution;
     let t0 = Instant::now();
-    run_systems(&mut scene.world, frame as f32);
+    let fs = scene.frame_scene(frame, hooks.stop)?;
     crate::scene::overlap::warn_overlaps(&scene.world, frame);
-    let fs = extract_cancellable(
-        &scene.world,
-        &scene.background,
-        w as f32 / h as f32,
-        hooks.stop,
-    )?
-    .with_environment(scene.environment.clone());
     let build_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let (mut film, counters, caustic_seconds) =

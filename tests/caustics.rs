@@ -3,9 +3,7 @@
 //! analytic deviations, and bit-identical photon maps whatever the thread count.
 
 use gemfire::cancel::NEVER;
-use gemfire::scene::animation::run_systems;
 use gemfire::trace::caustics::{build, PhotonMap, PhotonStats};
-use gemfire::trace::extract::extract;
 use gemfire::trace::frame_scene::FrameScene;
 
 use crate::util::scene;
@@ -13,8 +11,7 @@ use crate::util::scene;
 /// The frame scene of frame 0 of `ron`.
 fn frame_scene(ron: &str) -> (FrameScene, gemfire::scene::sequence::TracerSettings) {
     let mut s = scene(ron);
-    run_systems(&mut s.world, 0.0);
-    let fs = extract(&s.world, &s.background, 1.0).with_environment(s.environment.clone());
+    let fs = s.frame_scene(0, &NEVER).unwrap();
     (fs, s.spec.tracer.clone())
 }
 

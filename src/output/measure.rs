@@ -363,8 +363,9 @@ pub fn prism_wall(
     let text = crate::scene::sequence::to_ron(&spec);
     let spec = crate::scene::sequence::parse(&text, file).map_err(|e| e.to_string())?;
     let mut scene = crate::scene::resolve::resolve(spec, file, base).map_err(|e| e.to_string())?;
-    crate::scene::animation::run_systems(&mut scene.world, 0.0);
-    let fs = crate::trace::extract::extract(&scene.world, &scene.background, 1.0);
+    let fs = scene
+        .frame_scene(0, &crate::cancel::NEVER)
+        .ok_or_else(|| bad("cancelled"))?;
     let c = scene
         .spec
         .tracer

@@ -40,6 +40,14 @@ pub struct Scene {
     pub environment: Option<Arc<Environment>>,
 }
 
+impl Scene {
+    /// Poses the world for `frame`: the animation systems, in their order
+    /// ([`crate::scene::animation::run_systems`]).
+    pub fn pose(&mut self, frame: u32) {
+        crate::scene::animation::run_systems(&mut self.world, frame as f32);
+    }
+}
+
 struct Check<'a> {
     file: &'a str,
 }

@@ -12,6 +12,7 @@ use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
 use crate::scene::components::{Camera, Gem, Light, Material, SpawnOrder, Transform};
+use crate::scene::resolve::Scene;
 use crate::scene::sequence::Strength;
 use crate::spectral::spectrum::{Smooth, Spectrum};
 use crate::trace::accel::{
@@ -42,6 +43,18 @@ pub(crate) fn in_spawn_order<T: hecs::Component + Clone>(world: &World) -> Vec<(
         .collect();
     v.sort_by_key(|e| e.0);
     v.into_iter().map(|(_, t, c)| (t, c)).collect()
+}
+
+impl Scene {
+    /// The flat frame scene of `frame`: the world posed for it ([`Scene::pose`]), then
+    /// extracted with the output's aspect ratio and the scene's environment; `None` if
+    /// `stop` is raised first. The one way from a sequence to what the tracer reads.
+    pub fn frame_scene(&mut self, frame: u32, stop: &AtomicUsize) -> Option<FrameScene> {
+        self.pose(frame);
+        let (w, h) = self.spec.output.resolution;
+        let fs = extract_cancellable(&self.world, &self.background, w as f32 / h as f32, stop)?;
+        Some(fs.with_environment(self.environment.clone()))
+    }
 }
 
 /// Builds the frame scene from the posed world.
