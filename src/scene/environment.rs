@@ -349,7 +349,14 @@ impl Environment {
     #[inline]
     pub fn index4(&self, d: [Vec4; 3]) -> [usize; 4] {
         let g = self.guess4(d);
-        std::array::from_fn(|q| self.settle(&g, q))
+        // Written out: through `array::from_fn` the four calls were not inlined (4 % of a
+        // bundle-heavy frame's instructions once this module moved).
+        [
+            self.settle(&g, 0),
+            self.settle(&g, 1),
+            self.settle(&g, 2),
+            self.settle(&g, 3),
+        ]
     }
 
     /// The row and column guesses of four directions.

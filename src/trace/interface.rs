@@ -44,7 +44,7 @@ pub struct Event {
 
 /// The interface event for light arriving along `d` with `weight` at a boundary of
 /// relative index `eta`, `ns` the normal on its side.
-#[inline]
+#[inline(always)]
 pub fn interface(d: Vec3, ns: Vec3, eta: f32, weight: f32) -> Event {
     let reflected = reflect(d, ns);
     match refract(d, ns, eta) {
@@ -105,7 +105,7 @@ pub struct Event4 {
 }
 
 /// [`interface`] of four lanes, with the scalar function's arithmetic lane by lane.
-#[inline]
+#[inline(always)]
 pub fn interface4(
     [dx, dy, dz]: [Vec4; 3],
     [nx, ny, nz]: [Vec4; 3],
