@@ -8,15 +8,18 @@
 //!
 //! - [`spectral`]: composite spectra, CIE colour, light spectra, index laws, Fresnel, the
 //!   embedded reference tables;
-//! - [`scene`]: the sequence file, its bounds and checks, the ECS components and the
-//!   animation systems;
+//! - [`scene`]: the sequence file and its checks, the ECS components, the animation
+//!   systems and the environment map;
 //! - [`shapes`]: built-in solids, the brilliant, the cut library, crystal forms, OBJ and
 //!   GemCAD meshes;
-//! - [`trace`]: the flat frame scene, the sampler, the environment, the tracer and the
-//!   caustic photon passes;
+//! - [`trace`]: the flat frame scene and its ray queries, the interface event and a split's
+//!   wavelengths, the tracer and the caustic photon passes;
 //! - [`output`]: film and EXR, statistics, previews, sheets, heat maps, progress lines;
-//! - at the top, the run itself: [`render`] (the frame loop), [`frames`] (frame lists and
-//!   farm shards) and [`input`] (safe reading of user files).
+//! - on the ground floor, below all of these: [`input`] (safe reading of user files),
+//!   [`frames`] (frame lists and farm shards), [`limits`] (the bounds on every number that
+//!   sizes work), [`cancel`] (the stop flag), [`errors`] (how messages quote values) and
+//!   [`once`];
+//! - at the top, the run itself: [`render`] (the frame loop).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 

@@ -1,8 +1,8 @@
 //! The scene and its file: the RON sequence format (phase one), its checking against the
-//! bounds of [`limits`] and resolution into an ECS world (phase two), the world's
-//! components, and the animation systems that pose it each frame. Uses [`crate::spectral`]
-//! and [`crate::shapes`]; the tracer never sees this world, only the frame scene extracted
-//! from it.
+//! bounds of [`crate::limits`] and resolution into an ECS world (phase two), the world's
+//! components, the animation systems that pose it each frame, and the environment map.
+//! Uses [`crate::spectral`] and [`crate::shapes`]; the tracer never sees this world, only
+//! the frame scene extracted from it.
 
 pub mod animation;
 pub mod components;

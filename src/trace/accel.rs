@@ -320,7 +320,7 @@ impl FrameScene {
 
     /// [`FrameScene::hit`] for a ray from outside
     /// every convex stone. With one convex stone in the frame, the stone's part is found
-    /// from its planes ([`Hull::enter`]) and the triangles of the facet entered, the rest
+    /// from its planes ([`Hull::enter`](crate::trace::hull::Hull::enter)) and the triangles of the facet entered, the rest
     /// in the scene without it ([`FrameScene::intersect_leaving`]): the BVH's answer (the
     /// same triangle tests), with a camera ray's traversal of the whole BVH saved. Rays too
     /// close to an edge or the origin's own surface to call traverse the BVH. The one

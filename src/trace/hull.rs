@@ -2,7 +2,7 @@
 //!
 //! A ray inside a convex object can only leave through one of its facets, so its next hit
 //! is the nearest plane it moves toward: a few four-wide steps instead of a BVH traversal.
-//! From a guess learned per facet and direction ([`Guesses`]), checked against the planes
+//! From a guess learned per facet and direction (`Guesses`), checked against the planes
 //! that bound the guessed facet, most exits cost one plane and its neighbours; the answer is
 //! always the full search's, bit for bit.
 
