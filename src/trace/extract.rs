@@ -7,6 +7,7 @@ use std::time::Duration;
 use glam::Vec3;
 use hecs::World;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::Bvh2;
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -16,7 +17,7 @@ use crate::scene::resolve::Scene;
 use crate::scene::sequence::Strength;
 use crate::spectral::spectrum::{Smooth, Spectrum};
 use crate::trace::accel::{
-    bounding_sphere, fans_of, outside_of, surface_spheres, Without, MAX_WITHOUT,
+    bounding_sphere, fans_of, outside_of, surface_spheres, Outside, Without, MAX_WITHOUT,
     MAX_WITHOUT_TRIANGLES,
 };
 use crate::trace::frame_scene::{CameraFrame, Cone, Emission, Emitter, FrameScene, Prim, Surface};
@@ -74,24 +75,75 @@ pub fn extract_cancellable(
     stop: &AtomicUsize,
 ) -> Option<FrameScene> {
     let cancelled = || stop.load(Ordering::Relaxed) != 0;
-    let mut tris: Vec<Triangle> = Vec::new();
-    let mut prims: Vec<Prim> = Vec::new();
-    let mut surfaces: Vec<Surface> = Vec::new();
-
-    // Distinct line wavelengths, in a fixed order.
-    let mut lines: Vec<f32> = background.spikes().iter().map(|s| s.lambda).collect();
     let lights_in: Vec<(Transform, Light)> = in_spawn_order(world);
-    for (_, l) in &lights_in {
+    let lines = line_table(background, &lights_in);
+    let mut geo = Geometry::default();
+    let mut lights = Vec::new();
+    let mut has_smooth_emission = !background.smooth.is_zero();
+    for (t, l) in &lights_in {
+        if cancelled() {
+            return None;
+        }
+        let e = geo.light(t, l, lights.len() as u32, &lines);
+        has_smooth_emission |= !e.emission.smooth.is_zero();
+        lights.push(e);
+    }
+    let mut specular_bounds = Vec::new();
+    for (t, g) in &in_spawn_order::<Gem>(world) {
+        if cancelled() {
+            return None;
+        }
+        specular_bounds.extend(geo.gem(t, g));
+    }
+    if cancelled() {
+        return None;
+    }
+    let start = std::time::Instant::now();
+    let accel = acceleration(&geo);
+    let bvh_seconds = start.elapsed().as_secs_f64();
+    Some(FrameScene {
+        bvh: accel.bvh,
+        tris: accel.tris,
+        prims: accel.prims,
+        surfaces: geo.surfaces,
+        lights,
+        background: Emission::new(background, &lines),
+        environment: None,
+        lines,
+        has_smooth_emission,
+        camera: camera(world, aspect),
+        specular_bounds,
+        bvh_seconds,
+        without: accel.without,
+        outside: accel.outside,
+    })
+}
+
+/// The distinct line wavelengths of the background and the lights, in a fixed order
+/// (sorted, deduplicated): the lines every split sends a line ray on.
+fn line_table(background: &Spectrum, lights: &[(Transform, Light)]) -> Vec<f32> {
+    let mut lines: Vec<f32> = background.spikes().iter().map(|s| s.lambda).collect();
+    for (_, l) in lights {
         lines.extend(l.spectrum.spikes().iter().map(|s| s.lambda));
     }
     lines.sort_by(f32::total_cmp);
     lines.dedup();
+    lines
+}
 
-    let push_mesh = |tris: &mut Vec<Triangle>,
-                     prims: &mut Vec<Prim>,
-                     t: &Transform,
-                     m: &crate::shapes::Mesh,
-                     surface: u32| {
+/// The frame's triangles (in file order, before the BVH orders them), their normals and
+/// surfaces, and the surfaces' table, as the lights and the gems are added.
+#[derive(Default)]
+struct Geometry {
+    tris: Vec<Triangle>,
+    prims: Vec<Prim>,
+    surfaces: Vec<Surface>,
+}
+
+impl Geometry {
+    /// Adds mesh `m` under transform `t` as surface `surface`, skipping degenerate
+    /// triangles; returns the world-space triangles added.
+    fn mesh(&mut self, t: &Transform, m: &crate::shapes::Mesh, surface: u32) -> Vec<[Vec3; 3]> {
         let mat = t.matrix();
         let mut out = Vec::with_capacity(m.triangles.len());
         for i in 0..m.triangles.len() {
@@ -100,31 +152,26 @@ pub fn extract_cancellable(
             if n.length_squared() == 0.0 {
                 continue;
             }
-            tris.push(Triangle {
+            self.tris.push(Triangle {
                 v0: a.into(),
                 v1: b.into(),
                 v2: c.into(),
             });
-            prims.push(Prim {
+            self.prims.push(Prim {
                 normal: n.normalize(),
                 surface,
             });
             out.push([a, b, c]);
         }
         out
-    };
+    }
 
-    let mut lights = Vec::new();
-    let mut has_smooth_emission = !background.smooth.is_zero();
-    for (t, l) in &lights_in {
-        if cancelled() {
-            return None;
-        }
-        let surface = surfaces.len() as u32;
-        surfaces.push(Surface::Emitter {
-            light: lights.len() as u32,
-        });
-        let wt = push_mesh(&mut tris, &mut prims, t, &l.mesh, surface);
+    /// Light `l` (the `index`-th) as a surface and an emitter for light sampling: its
+    /// triangles' area CDF, its cone, and its radiance from its strength.
+    fn light(&mut self, t: &Transform, l: &Light, index: u32, lines: &[f32]) -> Emitter {
+        let surface = self.surfaces.len() as u32;
+        self.surfaces.push(Surface::Emitter { light: index });
+        let wt = self.mesh(t, &l.mesh, surface);
         let areas: Vec<f32> = wt
             .iter()
             .map(|[a, b, c]| 0.5 * (*b - *a).cross(*c - *a).length())
@@ -147,9 +194,8 @@ pub fn extract_cancellable(
             (Strength::Power(p), c) => p / (c.projected_solid_angle() * area),
         };
         let spectrum = l.spectrum.scale(radiance);
-        has_smooth_emission |= !spectrum.smooth.is_zero();
-        lights.push(Emitter {
-            emission: Emission::new(&spectrum, &lines),
+        Emitter {
+            emission: Emission::new(&spectrum, lines),
             normals: wt
                 .iter()
                 .map(|[a, b, c]| (*b - *a).cross(*c - *a).normalize())
@@ -159,17 +205,14 @@ pub fn extract_cancellable(
             area,
             cone,
             axis: (t.rotation * Vec3::NEG_Z).normalize(),
-        });
+        }
     }
 
-    let gems: Vec<(Transform, Gem)> = in_spawn_order(world);
-    let mut specular_bounds = Vec::new();
-    for (t, g) in &gems {
-        if cancelled() {
-            return None;
-        }
-        let surface = surfaces.len() as u32;
-        surfaces.push(match &g.material {
+    /// Gem `g` as a surface (a dielectric with its hull when convex, a mirror, a diffuse
+    /// surface); returns its bounding sphere if it is specular (the photons' targets).
+    fn gem(&mut self, t: &Transform, g: &Gem) -> Option<(Vec3, f32)> {
+        let surface = self.surfaces.len() as u32;
+        self.surfaces.push(match &g.material {
             Material::Dielectric(d) => Surface::Dielectric {
                 hull: (!g.mesh.planes.is_empty())
                     .then(|| Box::new(Hull::new(&g.mesh.planes, &g.mesh.positions, t))),
@@ -186,22 +229,32 @@ pub fn extract_cancellable(
                 albedo: Box::new(*albedo),
             },
         });
-        let wt = push_mesh(&mut tris, &mut prims, t, &g.mesh, surface);
-        if !matches!(g.material, Material::Diffuse { .. }) && !wt.is_empty() {
-            let (c, r) = bounding_sphere(wt.iter().flatten().copied());
-            specular_bounds.push((c, r * (1.0 + 1e-4) + 1e-6));
+        let wt = self.mesh(t, &g.mesh, surface);
+        if matches!(g.material, Material::Diffuse { .. }) || wt.is_empty() {
+            return None;
         }
+        let (c, r) = bounding_sphere(wt.iter().flatten().copied());
+        Some((c, r * (1.0 + 1e-4) + 1e-6))
     }
+}
 
-    if cancelled() {
-        return None;
-    }
-    let start = std::time::Instant::now();
-    let prims_in = prims.clone();
+/// What finds closest hits: the BVH over every triangle (and the triangles and prims in its
+/// order), per convex dielectric the scene without it, and the one convex stone's entry.
+struct Acceleration {
+    bvh: Option<Bvh2>,
+    tris: Vec<RtTriangle>,
+    prims: Vec<Prim>,
+    without: Vec<Option<Without>>,
+    outside: Option<Outside>,
+}
+
+/// The acceleration structures of `geo` (see [`Acceleration`]).
+fn acceleration(geo: &Geometry) -> Acceleration {
+    let (tris, prims_in, surfaces) = (&geo.tris, &geo.prims, &geo.surfaces);
     let (bvh, rt, prims) = if tris.is_empty() {
         (None, Vec::new(), Vec::new())
     } else {
-        let bvh = build_bvh2_from_tris(&tris, bvh_params(), &mut Duration::default());
+        let bvh = build_bvh2_from_tris(tris, bvh_params(), &mut Duration::default());
         let rt: Vec<RtTriangle> = bvh
             .primitive_indices
             .iter()
@@ -210,7 +263,7 @@ pub fn extract_cancellable(
         let p: Vec<Prim> = bvh
             .primitive_indices
             .iter()
-            .map(|&i| prims[i as usize])
+            .map(|&i| prims_in[i as usize])
             .collect();
         (Some(bvh), rt, p)
     };
@@ -231,56 +284,72 @@ pub fn extract_cancellable(
             .flat_map(|t| [t.v0, t.v1, t.v2])
             .fold(0.0f32, |m, v| m.max(v.abs().max_element()));
         for &x in &convex {
-            let keep: Vec<usize> = (0..tris.len())
-                .filter(|&i| prims_in[i].surface != x)
-                .collect();
-            if keep.is_empty() {
-                continue;
-            }
-            let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
-            let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
-            let emitters_only = keep.iter().all(|&i| {
-                matches!(
-                    surfaces[prims_in[i].surface as usize],
-                    Surface::Emitter { .. }
-                )
-            });
-            let surface: Vec<u32> = keep.iter().map(|&i| prims_in[i].surface).collect();
-            let in_order: Vec<Triangle> = b
-                .primitive_indices
-                .iter()
-                .map(|&i| sub[i as usize])
-                .collect();
-            let prims: Vec<Prim> = b
-                .primitive_indices
-                .iter()
-                .map(|&i| prims_in[keep[i as usize]])
-                .collect();
-            without[x as usize] = Some(Without {
-                fans: fans_of(&in_order, &prims, extent),
-                emitters_only,
-                bounds: b.nodes[0].aabb,
-                spheres: surface_spheres(&sub, &surface),
-                tris: in_order.iter().map(RtTriangle::from).collect(),
-                prims,
-                bvh: b,
-            });
+            without[x as usize] = without_of(x, geo, extent);
         }
     }
     let outside = match convex[..] {
         [x] if without[x as usize].is_some() => {
             let (stone, ids): (Vec<Triangle>, Vec<u32>) = tris
                 .iter()
-                .zip(&prims_in)
+                .zip(prims_in)
                 .filter(|(_, p)| p.surface == x)
                 .map(|(t, p)| (*t, p.surface))
                 .unzip();
-            outside_of(x, &surfaces, (&rt, &prims), surface_spheres(&stone, &ids))
+            outside_of(x, surfaces, (&rt, &prims), surface_spheres(&stone, &ids))
         }
         _ => None,
     };
-    let bvh_seconds = start.elapsed().as_secs_f64();
+    Acceleration {
+        bvh,
+        tris: rt,
+        prims,
+        without,
+        outside,
+    }
+}
 
+/// The scene of `geo` without convex object `x`, in its own BVH; `None` if nothing else is
+/// left. `extent` is the scene's largest coordinate.
+fn without_of(x: u32, geo: &Geometry, extent: f32) -> Option<Without> {
+    let (tris, prims_in, surfaces) = (&geo.tris, &geo.prims, &geo.surfaces);
+    let keep: Vec<usize> = (0..tris.len())
+        .filter(|&i| prims_in[i].surface != x)
+        .collect();
+    if keep.is_empty() {
+        return None;
+    }
+    let sub: Vec<Triangle> = keep.iter().map(|&i| tris[i]).collect();
+    let b = build_bvh2_from_tris(&sub, bvh_params(), &mut Duration::default());
+    let emitters_only = keep.iter().all(|&i| {
+        matches!(
+            surfaces[prims_in[i].surface as usize],
+            Surface::Emitter { .. }
+        )
+    });
+    let surface: Vec<u32> = keep.iter().map(|&i| prims_in[i].surface).collect();
+    let in_order: Vec<Triangle> = b
+        .primitive_indices
+        .iter()
+        .map(|&i| sub[i as usize])
+        .collect();
+    let prims: Vec<Prim> = b
+        .primitive_indices
+        .iter()
+        .map(|&i| prims_in[keep[i as usize]])
+        .collect();
+    Some(Without {
+        fans: fans_of(&in_order, &prims, extent),
+        emitters_only,
+        bounds: b.nodes[0].aabb,
+        spheres: surface_spheres(&sub, &surface),
+        tris: in_order.iter().map(RtTriangle::from).collect(),
+        prims,
+        bvh: b,
+    })
+}
+
+/// The camera of the posed world as the tracer uses it, for an image of `aspect`.
+fn camera(world: &World, aspect: f32) -> CameraFrame {
     let cam = world
         .query::<&Camera>()
         .iter()
@@ -290,32 +359,16 @@ pub fn extract_cancellable(
     let forward = (cam.target - cam.position).normalize();
     let right = forward.cross(cam.up).normalize();
     let up = right.cross(forward);
-
-    Some(FrameScene {
-        bvh,
-        tris: rt,
-        prims,
-        surfaces,
-        lights,
-        background: Emission::new(background, &lines),
-        environment: None,
-        lines,
-        has_smooth_emission,
-        camera: CameraFrame {
-            origin: cam.position,
-            forward,
-            right,
-            up,
-            tan_half: (cam.fov_deg.to_radians() / 2.0).tan(),
-            aspect,
-            aperture: cam.aperture,
-            focus: cam
-                .focus_distance
-                .unwrap_or(cam.position.distance(cam.target)),
-        },
-        specular_bounds,
-        bvh_seconds,
-        without,
-        outside,
-    })
+    CameraFrame {
+        origin: cam.position,
+        forward,
+        right,
+        up,
+        tan_half: (cam.fov_deg.to_radians() / 2.0).tan(),
+        aspect,
+        aperture: cam.aperture,
+        focus: cam
+            .focus_distance
+            .unwrap_or(cam.position.distance(cam.target)),
+    }
 }
