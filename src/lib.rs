@@ -27,5 +27,6 @@ pub mod output;
 pub mod render;
 pub mod scene;
 pub mod shapes;
+pub mod signals;
 pub mod spectral;
 pub mod trace;

@@ -6,8 +6,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
@@ -330,6 +328,15 @@ fn load(path: Option<&Path>) -> Result<(SequenceSpec, String, PathBuf), Sequence
     }
 }
 
+/// Exits 128 + the signal that stopped the command (130 SIGINT, 143 SIGTERM).
+fn interrupted() -> ExitCode {
+    let sig = gemfire::signals::raised().max(2);
+    fail(
+        gemfire::signals::exit_code(sig),
+        format!("interrupted by signal {sig}"),
+    )
+}
+
 /// Prints an error and gives its exit code.
 fn fail(code: u8, e: impl std::fmt::Display) -> ExitCode {
     eprintln!("gemfire: {e}");
@@ -354,21 +361,6 @@ fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
         }
         None => selection,
     })
-}
-
-/// Installs SIGINT and SIGTERM handlers: the first signal asks the run to stop (it
-/// abandons the frame in hand within a second, removes its temporary file and exits 130 or
-/// 143); a second one exits at once.
-fn stop_flag() -> Arc<AtomicUsize> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let stop = Arc::new(AtomicUsize::new(0));
-    let seen = Arc::new(AtomicBool::new(false));
-    for sig in [SIGINT, SIGTERM] {
-        let _ = signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone());
-        let _ = signal_hook::flag::register(sig, seen.clone());
-        let _ = signal_hook::flag::register_usize(sig, stop.clone(), sig as usize);
-    }
-    stop
 }
 
 /// Applies the command-line overrides of `args` to a sequence.
@@ -397,7 +389,7 @@ fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
 }
 
 fn render(args: RenderArgs) -> ExitCode {
-    let stop = stop_flag();
+    let stop = gemfire::signals::install();
     let (mut spec, file, base) = match load(args.sequence.as_deref()) {
         Ok(v) => v,
         Err(e) => return fail(2, e),
@@ -436,7 +428,7 @@ fn render(args: RenderArgs) -> ExitCode {
 /// `gemfire profile`: each selected frame rendered in memory with dispersion, then with the
 /// constant index, one after the other, so machine noise hits both alike.
 fn profile(args: RenderArgs) -> ExitCode {
-    let stop = stop_flag();
+    let stop = gemfire::signals::install();
     let (mut spec, file, base) = match load(args.sequence.as_deref()) {
         Ok(v) => v,
         Err(e) => return fail(2, e),
@@ -471,10 +463,10 @@ fn profile(args: RenderArgs) -> ExitCode {
     let mut rows = Vec::new();
     for &f in &frames {
         let Some((_, d)) = pool.install(|| render_one(&mut dispersive, f, hooks)) else {
-            return fail(130, "interrupted");
+            return interrupted();
         };
         let Some((_, c)) = pool.install(|| render_one(&mut baseline, f, hooks)) else {
-            return fail(130, "interrupted");
+            return interrupted();
         };
         rows.push((f, d, c));
     }
@@ -577,13 +569,16 @@ fn main() -> ExitCode {
             fps,
             exposure,
             sequence,
-        } => match gemfire::output::movie::movie(
-            &dir,
-            output.as_deref(),
-            fps,
-            exposure,
-            sequence.as_deref(),
-        ) {
+        } => match {
+            gemfire::signals::install();
+            gemfire::output::movie::movie(
+                &dir,
+                output.as_deref(),
+                fps,
+                exposure,
+                sequence.as_deref(),
+            )
+        } {
             Ok(m) => {
                 eprintln!(
                     "{}: {} frames at {} fps -> {}",

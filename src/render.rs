@@ -14,9 +14,7 @@ use glam::Vec3;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::output::film::{
-    frame_file_name, is_stale_temp, is_temp_of, read_complete_frame, temp_path, write_synced, Film,
-};
+use crate::output::film::{frame_file_name, read_complete_frame, Film};
 use crate::output::preview::write_preview;
 use crate::output::progress::{self, stamped, FrameProgress};
 use crate::output::provenance::{settings_hash, Provenance};
@@ -25,6 +23,7 @@ use crate::output::stats::{Counters, FrameRecord};
 use crate::scene::animation::run_systems;
 use crate::scene::resolve::Scene;
 use crate::scene::sequence::TracerSettings;
+use crate::signals::{remove_stale_temps, temp_path, write_synced, TempFile};
 use crate::spectral::colour::xyz_to_srgb_matrix;
 use crate::trace::caustics::{self, PhotonStats};
 use crate::trace::frame_scene::{extract_cancellable, FrameScene};
@@ -448,30 +447,20 @@ pub fn plan_reasons(
 /// and the statistics file's (an update killed between its write and its rename). The
 /// statistics `.lock` file is kept: it is empty and every run reuses it.
 fn clean_stale_temps(scene: &Scene, frames: &[u32]) {
-    let dir = Path::new(&scene.spec.output.dir);
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
     let finals: Vec<String> = frames
         .iter()
         .map(|&f| frame_path(scene, f))
         .chain(std::iter::once(stats_path(scene)))
         .filter_map(|p| Some(p.file_name()?.to_string_lossy().into_owned()))
         .collect();
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if !name.ends_with(".tmp") || !finals.iter().any(|f| is_temp_of(&name, f)) {
-            continue;
-        }
-        if is_stale_temp(&e.path()) && std::fs::remove_file(e.path()).is_ok() {
-            eprintln!(
-                "{}",
-                stamped(&format!(
-                    "removed {} (left by an interrupted run)",
-                    e.path().display()
-                ))
-            );
-        }
+    for p in remove_stale_temps(Path::new(&scene.spec.output.dir), &finals) {
+        eprintln!(
+            "{}",
+            stamped(&format!(
+                "removed {} (left by an interrupted run)",
+                p.display()
+            ))
+        );
     }
 }
 
@@ -645,24 +634,19 @@ pub fn run(
         // The image goes to a temporary file, then its record to the statistics, then the
         // image is renamed into place: a crash in between leaves a record but no image, and
         // the next run renders the frame again and replaces the record.
-        let tmp = temp_path(&path);
-        let finish = || -> Result<(), RenderError> {
-            let io = |source| RenderError::Io {
-                path: path.clone(),
-                source,
-            };
-            write_synced(&tmp, &bytes).map_err(io)?;
-            interrupted()?;
-            upsert_record(&stats, &record).map_err(|source| RenderError::Io {
-                path: stats.clone(),
-                source,
-            })?;
-            std::fs::rename(&tmp, &path).map_err(io)
+        // Dropped on any error or stop below, the temporary file is removed.
+        let tmp = TempFile::beside(&path);
+        let io = |source| RenderError::Io {
+            path: path.clone(),
+            source,
         };
-        if let Err(e) = finish() {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
+        write_synced(tmp.path(), &bytes).map_err(io)?;
+        interrupted()?;
+        upsert_record(&stats, &record).map_err(|source| RenderError::Io {
+            path: stats.clone(),
+            source,
+        })?;
+        tmp.persist(&path).map_err(io)?;
         if let Some(exposure) = opts.preview {
             let png = path.with_extension("png");
             write_preview(&film, exposure, &png)

@@ -151,3 +151,49 @@ fn a_directory_of_two_sequences_needs_a_choice() {
     assert_eq!(code, 0, "{err}");
     assert!(Path::new(&out).join("bb.gif").exists());
 }
+
+#[test]
+fn an_unwritable_output_is_named_as_given_and_nan_exposure_is_refused() {
+    let (_d, out) = rendered(SEQ, "mv");
+    let (code, err) = run(&["movie", &out, "-o", "/proc/m.gif"], None);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("/proc/m.gif:") && !err.contains(".tmp"),
+        "the -o path, not its temporary file: {err}"
+    );
+    let (code, err) = run(&["movie", &out, "--exposure", "NaN"], None);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--exposure NaN"), "{err}");
+}
+
+#[test]
+fn a_corrupt_frame_is_skipped_with_a_warning_naming_it() {
+    let (_d, out) = rendered(SEQ, "mv");
+    let dir = Path::new(&out);
+    // Frame 1 truncated (its header reads, its pixels do not); frame 7 not an EXR at all.
+    let one = dir.join("mv.0001.exr");
+    let bytes = std::fs::read(&one).unwrap();
+    std::fs::write(&one, &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(dir.join("mv.0007.exr"), b"not an exr").unwrap();
+    for (ext, want) in [("gif", "2 frames"), ("png", "2 frames")] {
+        let movie = dir.join(format!("m.{ext}"));
+        let (code, err) = run(&["movie", &out, "-o", movie.to_str().unwrap()], None);
+        assert_eq!(code, 0, "{ext}: {err}");
+        assert!(err.contains(want), "{ext}: {err}");
+        for bad in ["mv.0001.exr", "mv.0007.exr"] {
+            assert!(
+                err.lines()
+                    .any(|l| l.contains("warning") && l.contains(bad) && l.contains("skipped")),
+                "{ext}: a warning naming {bad}: {err}"
+            );
+        }
+    }
+    let sheet = dir.join("sheet.png");
+    let (code, err) = run(&["sheet", &out, "-o", sheet.to_str().unwrap()], None);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("2 frames"), "{err}");
+    assert!(
+        err.contains("mv.0001.exr") && err.contains("mv.0007.exr"),
+        "{err}"
+    );
+}

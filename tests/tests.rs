@@ -23,5 +23,6 @@ mod reports;
 mod resume;
 mod sequences;
 mod shapes;
+mod signals;
 mod spectrum;
 mod trust;

@@ -6,9 +6,8 @@
 //! directory that is synced and then renamed into place: a frame's final name only ever
 //! holds a complete file.
 
-use std::fs::File;
-use std::io::{BufReader, Cursor, Write};
-use std::path::{Path, PathBuf};
+use std::io::{BufReader, Cursor};
+use std::path::Path;
 
 use exr::meta::attribute::AttributeValue;
 use exr::prelude::*;
@@ -292,56 +291,11 @@ fn provenance_of(a: &LayerAttributes) -> Option<Provenance> {
     })
 }
 
-/// This machine's host name (for temporary file names that farm tasks can tell apart).
-pub fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|h| h.trim().replace(['/', '.'], "_"))
-        .ok()
-        .filter(|h| !h.is_empty())
-        .unwrap_or_else(|| "host".into())
-}
-
-/// The temporary name a file is written under before it is renamed into place:
-/// `.<name>.<host>.<pid>.tmp` in the same directory.
-pub fn temp_path(final_path: &Path) -> PathBuf {
-    let name = final_path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    final_path.with_file_name(format!(
-        ".{name}.{}.{}.tmp",
-        host_name(),
-        std::process::id()
-    ))
-}
-
-/// Whether `file_name` is a temporary file of `final_name` (any host, any process).
-pub fn is_temp_of(file_name: &str, final_name: &str) -> bool {
-    file_name.starts_with(&format!(".{final_name}.")) && file_name.ends_with(".tmp")
-}
-
-/// Whether a temporary file was left by a process that is gone: one of this host whose
-/// process no longer runs, or any older than a day (its owner on another host is surely
-/// dead by then).
-pub fn is_stale_temp(path: &Path) -> bool {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let parts: Vec<&str> = name.trim_end_matches(".tmp").rsplitn(3, '.').collect();
-    if let [pid, host, _] = parts.as_slice() {
-        if *host == host_name() {
-            if let Ok(pid) = pid.parse::<u32>() {
-                return pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists();
-            }
-        }
-    }
-    std::fs::metadata(path)
-        .and_then(|m| m.modified())
-        .ok()
-        .and_then(|t| t.elapsed().ok())
-        .is_some_and(|age| age.as_secs() > 24 * 3600)
-}
+// The temporary-file mechanism lives in `crate::signals`, shared by every command that
+// writes; these names stay here for the frame code that has always used them.
+pub use crate::signals::{
+    host_name, is_stale_temp, is_temp_of, temp_path, write_atomic, write_synced,
+};
 
 /// Whether `path` holds a complete frame of `width` × `height`: it opens and its pixels read.
 pub fn is_complete_frame(path: &Path, width: u32, height: u32) -> bool {
@@ -353,24 +307,6 @@ pub fn read_complete_frame(path: &Path, width: u32, height: u32) -> Option<Film>
     Film::read_exr(path)
         .ok()
         .filter(|f| f.width == width && f.height == height)
-}
-
-/// Creates `path` with `bytes` and waits until they are on disk.
-pub fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut f = File::create(path)?;
-    f.write_all(bytes)?;
-    f.sync_all()
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
-/// then renamed. On failure the temporary file is removed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = temp_path(path);
-    let result = write_synced(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 /// The file name of `frame` under `pattern`: the first run of `#` becomes the frame number

@@ -3,18 +3,21 @@
 //! through `ffmpeg` when it is on the PATH.
 //!
 //! Frames are read, tone-mapped and encoded one at a time, so a long sequence never sits in
-//! memory. The frame rate defaults to the sequence's own (the `framesPerSecond` attribute
-//! gemfire writes in every frame). The movie is written to a temporary file beside its
-//! final name and renamed when complete, like the frames.
+//! memory; for MP4 and WebM they are piped to ffmpeg's standard input, so nothing is
+//! written outside the movie's own directory. The frame rate defaults to the sequence's own
+//! (the `framesPerSecond` attribute gemfire writes in every frame). The movie is written to
+//! a temporary file beside its final name and renamed when complete, like the frames
+//! ([`crate::signals`]), and SIGINT or SIGTERM stops it between frames leaving nothing.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use crate::input::{open_regular, MAX_EXR_BYTES};
-use crate::output::film::{temp_path, Film};
-use crate::output::preview::{encode_png, tonemap};
-use crate::output::report::{frames_of, ReportError};
+use crate::output::film::Film;
+use crate::output::preview::tonemap;
+use crate::output::report::{frames_of, warn_skipped, ReportError};
+use crate::signals::{remove_stale_temps, TempFile};
 
 /// The frame rates `movie --fps` accepts.
 pub const FPS_RANGE: std::ops::RangeInclusive<f32> = 0.1..=240.0;
@@ -77,7 +80,10 @@ pub struct MovieSummary {
 }
 
 /// Writes the frames of one sequence in `dir` to `out` (format by extension). `fps`
-/// defaults to the sequence's own; `exposure` is in stops.
+/// defaults to the sequence's own; `exposure` is in stops. A frame that does not read is
+/// left out with a warning naming it. The process's stop flag ([`crate::signals`]) is
+/// polled before every frame: a stop removes the temporary file (and ends ffmpeg) and
+/// returns [`ReportError::Interrupted`].
 pub fn movie(
     dir: &Path,
     out: Option<&Path>,
@@ -85,6 +91,11 @@ pub fn movie(
     exposure: f32,
     sequence: Option<&str>,
 ) -> Result<MovieSummary, ReportError> {
+    if !exposure.is_finite() {
+        return Err(ReportError::Input(format!(
+            "--exposure {exposure} is not a number of stops"
+        )));
+    }
     let (name, frames) = frames_of(dir, sequence)?;
     let out = out.map_or_else(|| dir.join(format!("{name}.gif")), Path::to_path_buf);
     let format = MovieFormat::of(&out)?;
@@ -99,54 +110,109 @@ pub fn movie(
             FPS_RANGE.end()
         )));
     }
-    // Every frame is read only when its turn comes.
-    let paths: Vec<PathBuf> = frames.iter().map(|(_, p)| p.clone()).collect();
-    let first = read(&paths[0])?;
+    let mut paths: Vec<PathBuf> = frames.iter().map(|(_, p)| p.clone()).collect();
+    if format == MovieFormat::Apng {
+        // An animated PNG states its frame count before the first frame, so the frames
+        // that do not read are found first (a second decode, for this format only).
+        paths.retain(|p| match read(p) {
+            Ok(_) => true,
+            Err(e) => {
+                warn_skipped(p, &e);
+                false
+            }
+        });
+    }
+    // Every frame is read only when its turn comes; the first that reads sets the size.
+    let mut queue = paths.into_iter();
+    let first = loop {
+        interrupted()?;
+        let Some(p) = queue.next() else {
+            return Err(ReportError::Input(format!(
+                "{}: no frame of {name:?} reads",
+                dir.display()
+            )));
+        };
+        match read(&p) {
+            Ok(f) => break f,
+            Err(e) => warn_skipped(&p, &e),
+        }
+    };
     let (w, h) = (first.width, first.height);
+    let count = 1 + queue.len();
+    let mut written = 0usize;
     let mut next = {
         let mut cached = Some(first);
-        let mut i = 0usize;
+        let written = &mut written;
         move || -> Option<Result<Vec<u8>, ReportError>> {
-            let p = paths.get(i)?;
-            i += 1;
+            if let Err(e) = interrupted() {
+                return Some(Err(e));
+            }
             let film = match cached.take() {
                 Some(f) => f,
-                None => match read(p) {
-                    Ok(f) => f,
-                    Err(e) => return Some(Err(e)),
+                None => loop {
+                    let p = queue.next()?;
+                    match read(&p) {
+                        Ok(f) if (f.width, f.height) != (w, h) => {
+                            return Some(Err(ReportError::Input(format!(
+                                "{}: {}x{} differs from the first frame's {w}x{h}",
+                                p.display(),
+                                f.width,
+                                f.height
+                            ))))
+                        }
+                        Ok(f) => break f,
+                        Err(e) => warn_skipped(&p, &e),
+                    }
                 },
             };
-            if (film.width, film.height) != (w, h) {
-                return Some(Err(ReportError::Input(format!(
-                    "{}: {}x{} differs from the first frame's {w}x{h}",
-                    p.display(),
-                    film.width,
-                    film.height
-                ))));
-            }
+            *written += 1;
             Some(Ok(tonemap(&film, exposure)))
         }
     };
-    let tmp = temp_path(&out);
-    let written = match format {
-        MovieFormat::Gif => write_gif(&tmp, w, h, fps, frames.len(), &mut next),
-        MovieFormat::Apng => write_apng(&tmp, w, h, fps, frames.len(), &mut next),
-        MovieFormat::Mp4 | MovieFormat::Webm => write_ffmpeg(&tmp, format, w, h, fps, &mut next),
-    }
-    .and_then(|()| {
-        std::fs::rename(&tmp, &out)
-            .map_err(|e| ReportError::Output(format!("{}: {e}", out.display())))
-    });
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
+    // Errors from here on name the movie as the user wrote it, not its temporary file.
+    clean_stale_temps(&out);
+    let tmp = TempFile::beside(&out);
+    let file = std::fs::File::create(tmp.path()).map_err(|e| output_error(&out, e))?;
+    match format {
+        MovieFormat::Gif => write_gif(file, &out, w, h, fps, &mut next),
+        MovieFormat::Apng => write_apng(file, &out, w, h, fps, count, &mut next),
+        MovieFormat::Mp4 | MovieFormat::Webm => {
+            drop(file);
+            write_ffmpeg(tmp.path(), &out, format, w, h, fps, &mut next)
+        }
+    }?;
+    tmp.persist(&out).map_err(|e| output_error(&out, e))?;
     Ok(MovieSummary {
         sequence: name,
-        frames: frames.len(),
+        frames: written,
         fps,
         path: out,
     })
+}
+
+/// [`ReportError::Interrupted`] once a signal asked the process to stop.
+fn interrupted() -> Result<(), ReportError> {
+    match crate::signals::raised() {
+        0 => Ok(()),
+        sig => Err(ReportError::Interrupted(sig)),
+    }
+}
+
+/// Removes the temporary files of `out` that killed runs left beside it.
+fn clean_stale_temps(out: &Path) {
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let Some(name) = out.file_name() else {
+        return;
+    };
+    for p in remove_stale_temps(dir, &[name.to_string_lossy().into_owned()]) {
+        eprintln!(
+            "gemfire: removed {} (left by an interrupted run)",
+            p.display()
+        );
+    }
 }
 
 fn read(p: &Path) -> Result<Film, ReportError> {
@@ -159,12 +225,13 @@ fn output_error(path: &Path, e: impl std::fmt::Display) -> ReportError {
     ReportError::Output(format!("{}: {e}", path.display()))
 }
 
+/// Encodes the frames into `file`; errors name `path`, the movie's final name.
 fn write_gif(
+    file: std::fs::File,
     path: &Path,
     w: u32,
     h: u32,
     fps: f32,
-    _count: usize,
     next: &mut Frames,
 ) -> Result<(), ReportError> {
     let (gw, gh) = (u16::try_from(w), u16::try_from(h));
@@ -173,7 +240,6 @@ fn write_gif(
             "{w}x{h} frames are too large for a GIF (65535 a side): write a .png or .mp4"
         )));
     };
-    let file = std::fs::File::create(path).map_err(|e| output_error(path, e))?;
     let mut enc = gif::Encoder::new(std::io::BufWriter::new(file), gw, gh, &[])
         .map_err(|e| output_error(path, e))?;
     enc.set_repeat(gif::Repeat::Infinite)
@@ -195,7 +261,9 @@ fn write_gif(
         .map_err(|e| output_error(path, e))
 }
 
+/// Encodes the `count` frames into `file`; errors name `path`, the movie's final name.
 fn write_apng(
+    file: std::fs::File,
     path: &Path,
     w: u32,
     h: u32,
@@ -203,7 +271,6 @@ fn write_apng(
     count: usize,
     next: &mut Frames,
 ) -> Result<(), ReportError> {
-    let file = std::fs::File::create(path).map_err(|e| output_error(path, e))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
@@ -233,7 +300,11 @@ pub fn ffmpeg_available() -> bool {
         .is_ok_and(|s| s.success())
 }
 
+/// Pipes the frames to ffmpeg's standard input as raw 8-bit RGB, which encodes them into
+/// `tmp`: nothing is written anywhere else. Errors name `path`, the movie's final name. On a
+/// stop or an error ffmpeg is ended and waited for before returning.
 fn write_ffmpeg(
+    tmp: &Path,
     path: &Path,
     format: MovieFormat,
     w: u32,
@@ -248,17 +319,7 @@ fn write_ffmpeg(
                 .into(),
         ));
     }
-    // Frames go to a temporary folder as PNGs, then ffmpeg encodes them in one pass.
-    let dir = tempfile::tempdir().map_err(|e| output_error(path, e))?;
-    let mut n = 0usize;
-    while let Some(rgb) = next() {
-        let png = encode_png(w, h, &rgb?).map_err(|e| output_error(path, e))?;
-        std::fs::write(dir.path().join(format!("{n:07}.png")), png)
-            .map_err(|e| output_error(path, e))?;
-        n += 1;
-    }
     let codec: &[&str] = match format {
-        // yuv420p needs even sizes: pad by one pixel where needed.
         MovieFormat::Mp4 => &[
             "-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "18", "-f", "mp4",
         ],
@@ -275,19 +336,51 @@ fn write_ffmpeg(
             "webm",
         ],
     };
-    let status = Command::new("ffmpeg")
-        .args(["-loglevel", "error", "-y", "-framerate"])
+    let mut child = Command::new("ffmpeg")
+        .args([
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+        ])
+        .arg("-video_size")
+        .arg(format!("{w}x{h}"))
+        .arg("-framerate")
         .arg(format!("{fps}"))
-        .arg("-i")
-        .arg(dir.path().join("%07d.png"))
+        .args(["-i", "pipe:0"])
+        // yuv420p needs even sizes: pad by one pixel where needed.
         .args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
         .args(codec)
-        .arg(path)
-        .stdin(Stdio::null())
-        .status()
-        .map_err(|e| output_error(path, e))?;
+        .arg(tmp)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .map_err(|e| output_error(path, format!("cannot start ffmpeg: {e}")))?;
+    let mut stdin = child.stdin.take().expect("piped stdin");
+    let fed = (|| -> Result<(), ReportError> {
+        while let Some(rgb) = next() {
+            if stdin.write_all(&rgb?).is_err() {
+                // ffmpeg stopped reading: its status below says why.
+                break;
+            }
+        }
+        Ok(())
+    })();
+    drop(stdin);
+    if fed.is_err() {
+        let _ = child.kill();
+        let _ = child.wait();
+        return fed;
+    }
+    let status = child.wait().map_err(|e| output_error(path, e))?;
     if status.success() {
         Ok(())
+    } else if crate::signals::raised() != 0 {
+        // A Ctrl-C reaches ffmpeg too (one process group): the stop, not ffmpeg, failed.
+        Err(ReportError::Interrupted(crate::signals::raised()))
     } else {
         Err(ReportError::Output(format!(
             "{}: ffmpeg failed ({status})",

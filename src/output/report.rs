@@ -18,16 +18,26 @@ pub enum ReportError {
     /// The output could not be written; the message names the path.
     #[error("{0}")]
     Output(String),
+    /// Stopped by a signal (its number) before the output was complete; nothing was left.
+    #[error("interrupted by signal {0}; nothing was written")]
+    Interrupted(usize),
 }
 
 impl ReportError {
-    /// The process exit code: 2 for bad input, 1 for a failed write.
+    /// The process exit code: 2 for bad input, 1 for a failed write, 128 + the signal for
+    /// an interruption.
     pub fn exit_code(&self) -> u8 {
         match self {
             ReportError::Input(_) => 2,
             ReportError::Output(_) => 1,
+            ReportError::Interrupted(sig) => crate::signals::exit_code(*sig),
         }
     }
+}
+
+/// Says that a frame is left out of a sheet or a movie, and why.
+pub fn warn_skipped(path: &Path, why: &dyn std::fmt::Display) {
+    eprintln!("gemfire: warning: {}: skipped: {why}", path.display());
 }
 
 /// Largest canvas a report draws, pixels (about 200 MB of RGB): beyond this the request
@@ -304,7 +314,15 @@ pub fn frames_of(
     let mut by_seq: std::collections::BTreeMap<String, Vec<(u32, PathBuf)>> =
         std::collections::BTreeMap::new();
     for (n, p) in frames {
-        by_seq.entry(sequence_of(&p)?).or_default().push((n, p));
+        // A frame whose header does not read belongs to no sequence: it is left out, and
+        // said so, rather than costing the whole directory.
+        match sequence_of(&p) {
+            Ok(s) => by_seq.entry(s).or_default().push((n, p)),
+            Err(e) => warn_skipped(&p, &e),
+        }
+    }
+    if by_seq.is_empty() {
+        return Err(bad(&"no readable EXR frames"));
     }
     let names: Vec<String> = by_seq.keys().cloned().collect();
     let (name, frames) = match sequence {
@@ -341,15 +359,30 @@ pub fn contact_sheet(
     sequence: Option<&str>,
 ) -> Result<(String, usize), ReportError> {
     let (name, frames) = frames_of(dir, sequence)?;
-    let read = |p: &Path| {
-        Film::read_exr(p).map_err(|e| ReportError::Input(format!("{}: {e}", p.display())))
+    // Frames whose pixels do not read are left out with a warning (the sheet keeps the
+    // cells of the frames whose headers read, so a left-out frame leaves its cell at the
+    // end empty); the first frame that reads sets the size of the thumbnails.
+    let mut frames = frames.into_iter();
+    let first = loop {
+        let Some((n, p)) = frames.next() else {
+            return Err(ReportError::Input(format!(
+                "{}: no frame of {name:?} reads",
+                dir.display()
+            )));
+        };
+        match Film::read_exr(&p) {
+            Ok(f) => break (n, f),
+            Err(e) => warn_skipped(&p, &e),
+        }
     };
-    let first = read(&frames[0].1)?;
+    let rest: Vec<(u32, PathBuf)> = frames.collect();
+    let count = 1 + rest.len();
+    let (first_n, first) = first;
     let (fw, fh) = (first.width.max(1) as u64, first.height as u64);
     let thumb_h = (thumb_w as u64 * fh / fw).max(1);
     let (pad, label) = (6u64, 18u64);
-    let cols = (columns.max(1) as u64).min(frames.len() as u64);
-    let rows = (frames.len() as u64).div_ceil(cols);
+    let cols = (columns.max(1) as u64).min(count as u64);
+    let rows = (count as u64).div_ceil(cols);
     let mut c = Canvas::new(
         pad + cols * (thumb_w as u64 + pad),
         pad + label + rows * (thumb_h + label + pad),
@@ -358,8 +391,14 @@ pub fn contact_sheet(
     let thumb_h = thumb_h as u32;
     c.text(pad as u32, pad as u32, 2, &name, [230, 230, 230]);
     let (pad, label) = (pad as u32, label as u32);
-    for (i, (n, p)) in frames.iter().enumerate() {
-        let film = if i == 0 { first.clone() } else { read(p)? };
+    let films = std::iter::once(Some((first_n, first))).chain(rest.iter().map(|(n, p)| {
+        Film::read_exr(p)
+            .map_err(|e| warn_skipped(p, &e))
+            .ok()
+            .map(|f| (*n, f))
+    }));
+    let mut i = 0usize;
+    for (n, film) in films.flatten() {
         let (col, row) = (i as u32 % cols as u32, i as u32 / cols as u32);
         let (x0, y0) = (
             pad + col * (thumb_w + pad),
@@ -386,9 +425,10 @@ pub fn contact_sheet(
             &text,
             [230, 230, 230],
         );
+        i += 1;
     }
     c.write_png(out)?;
-    Ok((name, frames.len()))
+    Ok((name, i))
 }
 
 /// A perceptual dark-to-bright colour ramp (black, purple, red, orange, yellow, white).
