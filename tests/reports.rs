@@ -280,3 +280,58 @@ fn heatmaps_read_old_and_new_channel_names_and_refuse_a_frame_without_them() {
         "{err}"
     );
 }
+
+#[test]
+fn stats_totals_that_pass_two_to_the_64_are_an_error_not_a_wrap() {
+    let (_d, out) = two_sequences();
+    let path = Path::new(&out).join("alpha.stats.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let max = u64::MAX.to_string();
+    // Both frames' rays set to 2⁶⁴ − 1: the sum would wrap to 2⁶⁴ − 2.
+    let huge: String = text
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["rays"] = serde_json::json!(u64::MAX);
+            format!("{v}\n")
+        })
+        .collect();
+    std::fs::write(&path, huge).unwrap();
+    let (code, table, err) = run(&["stats", path.to_str().unwrap()]);
+    assert_eq!(code, 2, "{table}{err}");
+    assert!(
+        err.contains("alpha.stats.jsonl") && err.contains("rays add up past 2^64 - 1"),
+        "{err}"
+    );
+    assert!(!table.contains("18446744073709551614"), "{table}");
+    // One such frame alone is a total that fits.
+    let one = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, one.lines().next().unwrap()).unwrap();
+    let (code, table, err) = run(&["stats", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(table.contains(&max), "{table}");
+}
+
+#[test]
+fn stats_of_a_file_without_statistics_fails_clearly() {
+    let (d, out) = two_sequences();
+    let ron = d.path().join("alpha.ron");
+    let (code, table, err) = run(&["stats", ron.to_str().unwrap()]);
+    assert_eq!(code, 2, "{table}{err}");
+    assert!(
+        err.contains("alpha.ron") && err.contains("not a statistics file"),
+        "{err}"
+    );
+    assert!(table.is_empty(), "no row of zeros: {table}");
+    let empty = d.path().join("empty.stats.jsonl");
+    std::fs::write(&empty, "").unwrap();
+    let (code, _, err) = run(&["stats", empty.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is empty"), "{err}");
+    // In a directory, such a file is passed over with a warning.
+    std::fs::write(Path::new(&out).join("junk.stats.jsonl"), "hello\n").unwrap();
+    let (code, table, err) = run(&["stats", &out]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("junk.stats.jsonl"), "{err}");
+    assert!(!table.contains("sequence junk"), "{table}");
+}

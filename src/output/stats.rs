@@ -195,6 +195,7 @@ pub fn read_sequences(
         let text = read_text(&f, MAX_STATS_BYTES, "statistics file")
             .map_err(|e| format!("{}: {e}", f.display()))?;
         let mut by_frame = std::collections::BTreeMap::new();
+        let mut skipped = 0usize;
         for (i, line) in text
             .lines()
             .enumerate()
@@ -204,9 +205,34 @@ pub fn read_sequences(
                 Ok(r) => {
                     by_frame.insert(r.frame, r);
                 }
-                Err(e) => warn(format!("{}:{}: skipped: {e}", f.display(), i + 1)),
+                Err(e) => {
+                    skipped += 1;
+                    // A file of anything but statistics would warn of every line: a few
+                    // are enough before the error below says what the file is.
+                    if skipped <= 3 {
+                        warn(format!("{}:{}: skipped: {e}", f.display(), i + 1));
+                    }
+                }
             }
         }
+        if by_frame.is_empty() {
+            // No frame record at all: not a statistics file (a sequence, an image), or an
+            // empty one. A row of zeros would look like a run that traced nothing.
+            let what = if skipped == 0 {
+                "is empty".to_string()
+            } else {
+                format!("holds no gemfire frame record ({skipped} lines, none of them one)")
+            };
+            let e = format!("{}: {what}: not a statistics file", f.display());
+            if meta.is_dir() {
+                warn(e);
+                continue;
+            }
+            return Err(e);
+        }
+        let records: Vec<FrameRecord> = by_frame.into_values().collect();
+        checked_totals(&records)
+            .map_err(|e| format!("{}: {e}: no totals can be given", f.display()))?;
         let file_name = f
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -215,10 +241,13 @@ pub fn read_sequences(
             .strip_suffix(".stats.jsonl")
             .unwrap_or(&file_name)
             .to_string();
-        out.push(SequenceStats {
-            name,
-            records: by_frame.into_values().collect(),
-        });
+        out.push(SequenceStats { name, records });
+    }
+    if out.is_empty() {
+        return Err(format!(
+            "{}: no *.stats.jsonl file holds a frame record",
+            path.display()
+        ));
     }
     Ok(out)
 }
@@ -326,15 +355,53 @@ impl Derived {
     }
 }
 
-/// The summed counters and tracing seconds of a set of frames.
+/// The summed counters and tracing seconds of a set of frames. A count whose sum would
+/// pass 2⁶⁴ − 1 stays at 2⁶⁴ − 1 (never wraps); [`checked_totals`] says so instead.
 pub fn totals(records: &[FrameRecord]) -> (Counters, f64) {
-    let mut total = Counters::default();
-    let mut seconds = 0.0;
-    for r in records {
-        total += r.counters;
-        seconds += r.seconds;
+    let seconds = records.iter().map(|r| r.seconds).sum();
+    (sum_counters(records, true).unwrap_or_default(), seconds)
+}
+
+/// [`totals`], or an error naming the first count (and the tracing seconds) whose sum
+/// passes what it can hold: a statistics file whose totals cannot be given.
+pub fn checked_totals(records: &[FrameRecord]) -> Result<(Counters, f64), String> {
+    let seconds: f64 = records.iter().map(|r| r.seconds).sum();
+    if !seconds.is_finite() {
+        return Err("the frames' seconds add up past the largest number".into());
     }
-    (total, seconds)
+    let total = sum_counters(records, false)
+        .map_err(|k| format!("the frames' {k} add up past 2^64 - 1 (18446744073709551615)"))?;
+    Ok((total, seconds))
+}
+
+/// The counters of `records` summed count by count, saturating or (the name of the count
+/// that overflows) checked. The counts are walked through their serde names so that this
+/// sum follows whatever counts [`Counters`] holds.
+fn sum_counters(records: &[FrameRecord], saturate: bool) -> Result<Counters, String> {
+    let mut acc = serde_json::Map::new();
+    for r in records {
+        let serde_json::Value::Object(counts) =
+            serde_json::to_value(r.counters).map_err(|e| e.to_string())?
+        else {
+            return Err("counters are not a map".into());
+        };
+        for (k, v) in counts {
+            let (a, b) = (
+                acc.get(&k).and_then(serde_json::Value::as_u64).unwrap_or(0),
+                v.as_u64().unwrap_or(0),
+            );
+            let sum = if saturate {
+                a.saturating_add(b)
+            } else {
+                a.checked_add(b).ok_or_else(|| k.clone())?
+            };
+            acc.insert(k, sum.into());
+        }
+    }
+    if acc.is_empty() {
+        return Ok(Counters::default());
+    }
+    serde_json::from_value(serde_json::Value::Object(acc)).map_err(|e| e.to_string())
 }
 
 /// Million rays per second.
