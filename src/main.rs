@@ -337,6 +337,15 @@ fn interrupted() -> ExitCode {
     )
 }
 
+/// Bad usage or input (exit 2), unless a signal cut the work short (then 128 + it): a stop
+/// during a long build surfaces as the build's error.
+fn bad_input(e: impl std::fmt::Display) -> ExitCode {
+    if gemfire::signals::raised() != 0 {
+        return interrupted();
+    }
+    fail(2, e)
+}
+
 /// Prints an error and gives its exit code.
 fn fail(code: u8, e: impl std::fmt::Display) -> ExitCode {
     eprintln!("gemfire: {e}");
@@ -399,7 +408,7 @@ fn render(args: RenderArgs) -> ExitCode {
     // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let frames = match select(&args, scene.spec.frames) {
         Ok(f) => f,
@@ -439,11 +448,11 @@ fn profile(args: RenderArgs) -> ExitCode {
     constant.tracer.dispersion = false;
     let mut dispersive = match resolve(spec, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let mut baseline = match resolve(constant, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let frames = match select(&args, dispersive.spec.frames) {
         Ok(f) => f,
@@ -495,6 +504,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Command::Check { sequence } => {
+            gemfire::signals::install();
             match load(sequence.as_deref()).and_then(|(spec, file, base)| {
                 let text = sequence::to_ron(&spec);
                 resolve(spec, &file, &base).map(|mut scene| {
@@ -510,7 +520,7 @@ fn main() -> ExitCode {
                     println!("{text}");
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(2, e),
+                Err(e) => bad_input(e),
             }
         }
         Command::Stats {
@@ -569,28 +579,29 @@ fn main() -> ExitCode {
             fps,
             exposure,
             sequence,
-        } => match {
+        } => {
             gemfire::signals::install();
-            gemfire::output::movie::movie(
+            let made = gemfire::output::movie::movie(
                 &dir,
                 output.as_deref(),
                 fps,
                 exposure,
                 sequence.as_deref(),
-            )
-        } {
-            Ok(m) => {
-                eprintln!(
-                    "{}: {} frames at {} fps -> {}",
-                    m.sequence,
-                    m.frames,
-                    m.fps,
-                    m.path.display()
-                );
-                ExitCode::SUCCESS
+            );
+            match made {
+                Ok(m) => {
+                    eprintln!(
+                        "{}: {} frames at {} fps -> {}",
+                        m.sequence,
+                        m.frames,
+                        m.fps,
+                        m.path.display()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(e.exit_code(), e),
             }
-            Err(e) => fail(e.exit_code(), e),
-        },
+        }
         Command::Heatmap {
             frame,
             output,

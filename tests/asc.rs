@@ -236,3 +236,207 @@ fn asc_designs_in_a_sequence() {
     assert!(rec.counters.splits > 0);
     assert!(film.rgba.iter().any(|p| p[0] > 0.0));
 }
+
+/// A digest of a mesh's exact bits: positions, triangles, facets and planes.
+fn digest(m: &Mesh, h: &mut sha2::Sha256) {
+    use sha2::Digest;
+    for p in &m.positions {
+        for c in p.to_array() {
+            h.update(c.to_bits().to_le_bytes());
+        }
+    }
+    for t in &m.triangles {
+        for i in t {
+            h.update(i.to_le_bytes());
+        }
+    }
+    for f in &m.facets {
+        h.update(f.to_le_bytes());
+    }
+    for (n, d) in &m.planes {
+        for c in n.to_array() {
+            h.update(c.to_bits().to_le_bytes());
+        }
+        h.update(d.to_bits().to_le_bytes());
+    }
+    h.update([0xff]);
+}
+
+/// Every built-in shape at its defaults (and a few others), every shape of the shipped
+/// sequences and every shipped or test design: their meshes as they were before the
+/// clipper passed faces its planes do not reach by (recorded with the clipper that clipped
+/// every face by every plane).
+#[test]
+fn every_shipped_shape_keeps_its_mesh_to_the_bit() {
+    use sha2::Digest;
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut h = sha2::Sha256::new();
+    let shapes = [
+        "Prism(apex_deg: 60)",
+        "Prism(apex_deg: 45, height: 0.5, length: 2)",
+        "Slab(width: 1, height: 0.5, depth: 0.25)",
+        "Cube()",
+        "Octahedron()",
+        "HexPyramid()",
+        "Brilliant()",
+        "Brilliant(table: 0.6, crown_deg: 30, girdle_facets: 64)",
+        "Emerald()",
+        "Baguette()",
+        "Oval()",
+        "Pear()",
+        "Marquise()",
+        "Cushion()",
+        "Princess()",
+        "Princess(ratio: 1.4)",
+        "Heart()",
+        "TruncatedTetrahedron()",
+        "TruncatedCube()",
+        "TruncatedOctahedron()",
+        "Icosahedron()",
+        "HexPrism()",
+        "OctagonalPyramid()",
+        "QuartzCrystal()",
+    ];
+    let gems: Vec<String> = shapes
+        .iter()
+        .map(|s| format!("(shape: {s}, material: Dielectric(index: Preset(\"diamond\")))"))
+        .collect();
+    let text = format!(
+        "(name: \"all\", camera: (position: (0, 0, 5)), gems: [{}])",
+        gems.join(", ")
+    );
+    let spec = gemfire::scene::sequence::parse(&text, "<shapes>").unwrap();
+    let mut specs = vec![(spec, root.clone())];
+    let mut files: Vec<PathBuf> = std::fs::read_dir(root.join("sequences"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    for f in files {
+        specs.push((
+            gemfire::scene::sequence::load(&f).unwrap(),
+            root.join("sequences"),
+        ));
+    }
+    let mut count = 0;
+    for (spec, base) in &specs {
+        for g in &spec.gems {
+            let mesh = match &g.shape {
+                Shape::Asc { path } => asc::load(&base.join(path)).unwrap().mesh,
+                Shape::Obj { .. } => continue,
+                s => gem_mesh(s).unwrap(),
+            };
+            digest(&mesh, &mut h);
+            count += 1;
+        }
+    }
+    for d in ["brilliant.asc", "cube.asc", "octahedron.asc"] {
+        digest(&asc::load(&design(d)).unwrap().mesh, &mut h);
+        count += 1;
+    }
+    let hex: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    eprintln!("{count} meshes, digest {hex}");
+    assert_eq!(
+        hex,
+        "160b61203cfd5f6402be732862c6c7072e752b41af27b59998407a3f419797af"
+    );
+}
+
+/// A design of 10,000 facets written for this test (published designs are copyrighted):
+/// with `girdle_first`, a girdle of 9,998 facets cut before the table and the culet (the
+/// hardest order for the clipper: every girdle facet also cuts the box's top and bottom);
+/// otherwise 100 tiers from −89° to 89° of 100 facets each, all tangent to the unit sphere.
+fn ten_thousand_facets(girdle_first: bool) -> String {
+    let mut lines = vec!["GemCad 5.0".to_string()];
+    if girdle_first {
+        lines.push("g 9998 0.0".into());
+        let idx: Vec<String> = (0..9998).map(|i| i.to_string()).collect();
+        lines.push(format!("a 90 1.0 {} n G", idx.join(" ")));
+        lines.push("a 0 0.5 0 n T".into());
+        lines.push("a -0 0.5 0 n C".into());
+    } else {
+        lines.push("g 100 0.0".into());
+        for t in 0..100 {
+            let mut angle = -89.0 + 178.0 * t as f64 / 99.0;
+            if angle.abs() < 0.5 {
+                angle = 0.5;
+            }
+            let off = if t % 2 == 1 { 0.5 } else { 0.0 };
+            let idx: Vec<String> = (0..100).map(|i| format!("{}", i as f64 + off)).collect();
+            lines.push(format!("a {angle:.4} 1.0 {} n T{t}", idx.join(" ")));
+        }
+    }
+    lines.join("\r\n") + "\r\n"
+}
+
+/// Writes a one-gem sequence around `design` into a fresh directory.
+fn design_sequence(design: &str) -> (tempfile::TempDir, PathBuf) {
+    let d = crate::util::tempdir();
+    std::fs::write(d.path().join("big.asc"), design).unwrap();
+    let seq = d.path().join("big.ron");
+    std::fs::write(
+        &seq,
+        r#"(name: "big", output: (resolution: (32, 24)), tracer: (spp: 1),
+            camera: (position: (0.0, 1.0, 4.0)),
+            lights: [(shape: Rect(width: 1.0, height: 1.0), emission: (spectrum: D65, strength: Radiance(1.0)),
+                      transform: (translation: (0.0, 3.0, 0.0)), target: (0.0, 0.0, 0.0))],
+            gems: [(shape: Asc(path: "big.asc"), material: Dielectric(index: Preset("diamond")))])"#,
+    )
+    .unwrap();
+    (d, seq)
+}
+
+#[test]
+fn a_design_of_ten_thousand_facets_checks_in_seconds() {
+    // 0.6 s on the project's 2-core machine (107 s before the clipper passed by the faces
+    // a plane does not reach); 5 s is the bound the issue set.
+    let (_d, seq) = design_sequence(&ten_thousand_facets(false));
+    let t = std::time::Instant::now();
+    let o = crate::util::gemfire(&["check", seq.to_str().unwrap()]);
+    let took = t.elapsed();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        took < std::time::Duration::from_secs(5),
+        "check took {took:?}"
+    );
+    let stone = asc::load(&seq.with_file_name("big.asc")).unwrap();
+    assert_eq!(
+        stone.mesh.facet_count(),
+        10_000,
+        "{:?}",
+        stone.warnings.first()
+    );
+}
+
+#[test]
+fn sigterm_stops_the_build_of_a_large_design_within_a_second() {
+    let (d, seq) = design_sequence(&ten_thousand_facets(true));
+    let out = d.path().join("out");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args([
+            "render",
+            seq.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Well into the build (about 2.4 s of it on the project's machine).
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(child.try_wait().unwrap().is_none(), "still building");
+    let t = std::time::Instant::now();
+    std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let waited = t.elapsed();
+    assert_eq!(status.code(), Some(143));
+    assert!(
+        waited < std::time::Duration::from_millis(1500),
+        "stopped {waited:?} after the signal"
+    );
+    assert!(!out.exists(), "nothing written");
+}

@@ -240,3 +240,172 @@ fn the_hull_exit_agrees_with_the_bvh() {
     }
     assert!(checked > 1900, "{checked} of 2000 exits on the same facet");
 }
+
+/// The "Parameter ranges" table of docs/sequence-format.md: (parameter, of, low, low
+/// closed, high, high closed), parsed from rows `| \`name\` | of | LOW < name ≤ HIGH |`.
+fn documented_ranges() -> Vec<(String, String, f32, bool, f32, bool)> {
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/sequence-format.md"),
+    )
+    .unwrap();
+    let section = doc
+        .split("### Parameter ranges")
+        .nth(1)
+        .expect("a Parameter ranges section");
+    let section = section.split("\n#").next().unwrap();
+    let num = |s: &str| -> f32 { s.trim().trim_end_matches('°').parse().unwrap() };
+    let mut out = Vec::new();
+    for line in section.lines().filter(|l| l.starts_with("| `")) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let [name, of, range] = cells[..] else {
+            panic!("a row of three cells: {line}")
+        };
+        let name = name.trim_matches('`');
+        let parts: Vec<&str> = range.split_whitespace().collect();
+        let [low, op1, n, op2, high] = parts[..] else {
+            panic!("LOW op NAME op HIGH: {line}")
+        };
+        assert_eq!(n, name, "{line}");
+        let closed = |op: &str| match op {
+            "≤" => true,
+            "<" => false,
+            _ => panic!("{op} in {line}"),
+        };
+        out.push((
+            name.to_string(),
+            of.to_string(),
+            num(low),
+            closed(op1),
+            num(high),
+            closed(op2),
+        ));
+    }
+    out
+}
+
+#[test]
+fn the_documented_ranges_are_the_checked_ranges() {
+    use gemfire::shapes::ranges::TABLE_OF_RANGES;
+    let doc = documented_ranges();
+    let code: Vec<(String, String, f32, bool, f32, bool)> = TABLE_OF_RANGES
+        .iter()
+        .map(|(n, of, r)| {
+            (
+                n.to_string(),
+                of.to_string(),
+                r.low,
+                r.low_closed,
+                r.high,
+                r.high_closed,
+            )
+        })
+        .collect();
+    assert_eq!(doc, code);
+}
+
+/// Builds `shape` (sequence syntax) alone.
+fn build(shape: &str) -> Result<Mesh, String> {
+    let text = format!(
+        "(name: \"r\", camera: (position: (0, 0, 5)), gems: [(shape: {shape}, \
+         material: Dielectric(index: Preset(\"diamond\")))])"
+    );
+    let spec = gemfire::scene::sequence::parse(&text, "<r>").map_err(|e| e.to_string())?;
+    gem_mesh(&spec.gems[0].shape).map_err(|e| e.to_string())
+}
+
+#[test]
+fn every_range_holds_at_its_ends_as_documented() {
+    // (shape with X for the value, the range's name and shapes): each end is tried, and a
+    // value just inside it.
+    let cases = [
+        (
+            "TruncatedTetrahedron(truncation: X)",
+            "truncation",
+            "the truncated forms",
+        ),
+        (
+            "TruncatedCube(truncation: X)",
+            "truncation",
+            "the truncated forms",
+        ),
+        (
+            "TruncatedOctahedron(truncation: X)",
+            "truncation",
+            "the truncated forms",
+        ),
+        ("Oval(table: X)", "table", "Brilliant and the cuts"),
+        ("Brilliant(table: X)", "table", "Brilliant and the cuts"),
+        ("Oval(crown_deg: X)", "angle", "the cuts"),
+        ("Emerald(crown_deg: [X])", "angle", "the cuts"),
+        ("Brilliant(crown_deg: X)", "angle", "Brilliant"),
+        (
+            "QuartzCrystal(termination_deg: X)",
+            "termination_deg",
+            "QuartzCrystal",
+        ),
+        ("Prism(apex_deg: X)", "apex_deg", "Prism"),
+        ("Oval(ratio: X)", "ratio", "the cuts"),
+        ("Princess(table: X)", "table", "Princess"),
+        ("Emerald(corner: X)", "corner", "Emerald, Baguette"),
+        ("Brilliant(girdle: X)", "girdle", "Brilliant and the cuts"),
+        ("Cube(size: X)", "size", "every length and radius"),
+    ];
+    let doc = documented_ranges();
+    for (shape, name, of) in cases {
+        let (_, _, low, low_closed, high, high_closed) = doc
+            .iter()
+            .find(|r| r.0 == name && r.1 == of)
+            .cloned()
+            .unwrap_or_else(|| panic!("{name} of {of} documented"));
+        let shape_at = |v: f32| shape.replace('X', &format!("{v:?}"));
+        for (v, closed) in [(low, low_closed), (high, high_closed)] {
+            let r = build(&shape_at(v));
+            assert_eq!(
+                r.is_ok(),
+                closed,
+                "{}: {:?}",
+                shape_at(v),
+                r.as_ref().map(|m| m.facet_count())
+            );
+            if let Ok(m) = &r {
+                assert_closed(m, &shape_at(v));
+            } else {
+                let e = r.unwrap_err();
+                assert!(e.contains("out of range"), "{}: {e}", shape_at(v));
+            }
+        }
+        for v in [low + (high - low) * 1e-3, high - (high - low) * 1e-3] {
+            let m = build(&shape_at(v)).unwrap_or_else(|e| panic!("{}: {e}", shape_at(v)));
+            assert_closed(&m, &shape_at(v));
+        }
+    }
+    // The message quotes the range as documented.
+    let e = build("TruncatedCube(truncation: 0.6)").unwrap_err();
+    assert!(e.contains("0 ≤ truncation ≤ 0.5"), "{e}");
+    let e = build("QuartzCrystal(termination_deg: 89.9999)").unwrap_err();
+    assert!(e.contains("10° < termination_deg < 80°"), "{e}");
+}
+
+#[test]
+fn the_largest_and_smallest_sizes_make_solids() {
+    // Sizes within the bounds whose corners would merge are refused as such, not as "not
+    // a finite solid".
+    for s in [
+        "HexPrism(radius: 1e-6, height: 1e6)",
+        "HexPrism(radius: 1e-6, height: 1)",
+    ] {
+        let e = build(s).unwrap_err();
+        assert!(e.contains("too thin for its size"), "{s}: {e}");
+    }
+    let m = build("HexPrism(radius: 1, height: 1e6)").unwrap();
+    assert_eq!(m.facet_count(), 8);
+    let want = 1.5 * 3f64.sqrt() * 1e6;
+    assert!(
+        (m.volume() as f64 - want).abs() < 1e-3 * want,
+        "{} vs {want}",
+        m.volume()
+    );
+    let m = build("Cube(size: 1e6)").unwrap();
+    assert_closed(&m, "Cube(1e6)");
+    assert!((m.volume() as f64 / 1e18 - 1.0).abs() < 1e-4);
+}

@@ -33,7 +33,7 @@
 
 use std::path::Path;
 
-use crate::shapes::{convex_from_planes, Mesh, MeshFileError, Plane};
+use crate::shapes::{convex_from_planes, Mesh, MeshFileError, Plane, ShapeError};
 use glam::DVec3;
 
 /// The largest index gear accepted.
@@ -347,19 +347,32 @@ pub fn build(d: &Design, path: &str) -> Result<Stone, MeshFileError> {
         path: path.to_string(),
         what: "the facets do not close a solid",
     };
+    let clip = |planes: &[Plane]| {
+        convex_from_planes(planes).map_err(|e| match e {
+            ShapeError::Interrupted(signal) => MeshFileError::Interrupted {
+                path: path.to_string(),
+                signal,
+            },
+            _ => open(),
+        })
+    };
     // First at unit size (the largest distance 1, well inside the clipper's box), to find the
     // girdle; then again at the final scale, so the planes are exact at that scale.
     let max_d = d.tiers.iter().map(|t| t.distance).fold(0.0, f64::max);
-    let unit = convex_from_planes(&planes(d, max_d)).map_err(|_| open())?;
+    let unit = clip(&planes(d, max_d))?;
     if unit.triangles.is_empty() || unit.volume() <= 0.0 {
         return Err(open());
     }
-    let surviving = |m: &Mesh, ti: usize| m.facets.iter().any(|&f| f as usize / MAX_FACETS == ti);
+    // The tiers that left a face, once per mesh rather than a scan of it per tier.
+    let tiers_of = |m: &Mesh| -> std::collections::HashSet<usize> {
+        m.facets.iter().map(|&f| f as usize / MAX_FACETS).collect()
+    };
+    let unit_tiers = tiers_of(&unit);
     let girdle = d
         .tiers
         .iter()
         .enumerate()
-        .filter(|(ti, t)| t.angle_deg.abs() == 90.0 && surviving(&unit, *ti))
+        .filter(|(ti, t)| t.angle_deg.abs() == 90.0 && unit_tiers.contains(ti))
         .map(|(_, t)| t.distance / max_d)
         .fold(0.0, f64::max);
     let radius = if girdle > 0.0 {
@@ -374,12 +387,13 @@ pub fn build(d: &Design, path: &str) -> Result<Stone, MeshFileError> {
         return Err(open());
     }
     // Distances in design units → girdle radius 0.5.
-    let mesh = convex_from_planes(&planes(d, max_d * radius / 0.5)).map_err(|_| open())?;
+    let mesh = clip(&planes(d, max_d * radius / 0.5))?;
+    let mesh_tiers = tiers_of(&mesh);
     let warnings = d
         .tiers
         .iter()
         .enumerate()
-        .filter(|(ti, _)| !surviving(&mesh, *ti))
+        .filter(|(ti, _)| !mesh_tiers.contains(ti))
         .map(|(_, t)| {
             format!(
                 "{path}:{}: a facet is cut away entirely: {} leaves no face on the stone",

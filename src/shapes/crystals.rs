@@ -41,15 +41,7 @@ fn size(field: &'static str, v: f32) -> Result<f64, ShapeError> {
 }
 
 fn fraction(field: &'static str, v: f32) -> Result<f64, ShapeError> {
-    if v.is_finite() && v > 0.0 && v < 0.5 {
-        Ok(v as f64)
-    } else {
-        Err(ShapeError::Parameter {
-            field,
-            value: v,
-            why: "must be between 0 and 0.5",
-        })
-    }
+    crate::shapes::ranges::TRUNCATION.check(field, v)
 }
 
 /// Planes with outward normals `dirs` (any length) at distance `d`.
@@ -344,15 +336,9 @@ impl QuartzCrystal {
             termination_deg,
         } = self;
         let (r, l) = (size("radius", *radius)?, size("length", *length)?);
-        let t = *termination_deg;
-        if !(t.is_finite() && t > 10.0 && t < 80.0) {
-            return Err(ShapeError::Parameter {
-                field: "termination_deg",
-                value: t,
-                why: "must be between 10° and 80°",
-            });
-        }
-        let rho = (t as f64).to_radians();
+        let rho = crate::shapes::ranges::QUARTZ_TERMINATION
+            .check("termination_deg", *termination_deg)?
+            .to_radians();
         let apothem = r * (PI / 6.0).cos();
         let mut p = prism_sides(6, apothem);
         for (k, side) in p.clone().iter().enumerate() {

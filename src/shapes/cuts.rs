@@ -29,7 +29,7 @@ use std::f64::consts::PI;
 use glam::{DVec2, DVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::shapes::{check, Mesh, Plane, ShapeError};
+use crate::shapes::{ranges, Mesh, Plane, ShapeError};
 
 /// Proportions of a brilliant-faceted fancy cut (oval, pear, marquise, cushion, princess,
 /// heart).
@@ -273,30 +273,15 @@ fn support(points: &[DVec2], phi: f64) -> f64 {
 }
 
 fn angle(field: &'static str, v: f32) -> Result<f64, ShapeError> {
-    check(field, v, v > 5.0 && v < 80.0, "5° < angle < 80°")?;
-    Ok((v as f64).to_radians())
+    Ok(ranges::CUT_ANGLE.check(field, v)?.to_radians())
 }
 
 fn common(ratio: f32, table: f32, girdle: f32) -> Result<(f64, f64, f64), ShapeError> {
-    check(
-        "ratio",
-        ratio,
-        (1.0..=4.0).contains(&ratio),
-        "1 ≤ ratio ≤ 4",
-    )?;
-    check(
-        "table",
-        table,
-        table > 0.2 && table < 0.9,
-        "0.2 < table < 0.9",
-    )?;
-    check(
-        "girdle",
-        girdle,
-        (0.0..0.2).contains(&girdle),
-        "0 ≤ girdle < 0.2",
-    )?;
-    Ok((ratio as f64, table as f64, girdle as f64))
+    Ok((
+        ranges::RATIO.check("ratio", ratio)?,
+        ranges::TABLE.check("table", table)?,
+        ranges::GIRDLE.check("girdle", girdle)?,
+    ))
 }
 
 fn tilted(phi: f64, tilt: f64, up: f64) -> DVec3 {
@@ -390,18 +375,8 @@ pub(crate) fn fancy_planes(o: Outline, f: &Fancy) -> Result<Vec<Plane>, ShapeErr
 /// under the table plane: at 0.36 on a square). Beyond either it is refused.
 pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
     let (ratio, table, girdle) = common(f.ratio, f.table, f.girdle)?;
-    check(
-        "ratio",
-        f.ratio,
-        f.ratio <= 1.5,
-        "1 ≤ ratio ≤ 1.5 for a princess",
-    )?;
-    check(
-        "table",
-        f.table,
-        f.table >= 0.4,
-        "0.4 ≤ table < 0.9 for a princess",
-    )?;
+    ranges::PRINCESS_RATIO.check("ratio", f.ratio)?;
+    ranges::PRINCESS_TABLE.check("table", f.table)?;
     let crown = angle("crown_deg", f.crown_deg)?;
     let pav = angle("pavilion_deg", f.pavilion_deg)?;
     let (a, b) = (0.5, 0.5 / ratio);
@@ -490,26 +465,10 @@ pub(crate) fn princess_planes(f: &Fancy) -> Result<Vec<Plane>, ShapeError> {
 /// The rows of a step cut.
 pub(crate) fn step_planes(s: &Step) -> Result<Vec<Plane>, ShapeError> {
     let (ratio, table, girdle) = common(s.ratio, s.table, s.girdle)?;
-    check(
-        "corner",
-        s.corner,
-        (0.0..0.45).contains(&s.corner),
-        "0 ≤ corner < 0.45",
-    )?;
-    if s.crown_deg.is_empty() || s.crown_deg.len() > 8 {
-        return Err(ShapeError::Parameter {
-            field: "crown_deg",
-            value: s.crown_deg.len() as f32,
-            why: "needs 1 to 8 rows",
-        });
-    }
-    if s.pavilion_deg.is_empty() || s.pavilion_deg.len() > 8 {
-        return Err(ShapeError::Parameter {
-            field: "pavilion_deg",
-            value: s.pavilion_deg.len() as f32,
-            why: "needs 1 to 8 rows",
-        });
-    }
+    ranges::CORNER.check("corner", s.corner)?;
+    // The number of rows: 1 to 8 of each.
+    ranges::ROWS.check("crown_deg", s.crown_deg.len().min(1 << 20) as f32)?;
+    ranges::ROWS.check("pavilion_deg", s.pavilion_deg.len().min(1 << 20) as f32)?;
     let crown: Vec<f64> = s
         .crown_deg
         .iter()

@@ -18,6 +18,7 @@ pub mod asc;
 pub mod crystals;
 pub mod cuts;
 pub mod obj;
+pub mod ranges;
 
 use std::f64::consts::PI;
 
@@ -98,6 +99,14 @@ pub enum MeshFileError {
         /// What is wrong.
         what: String,
     },
+    /// A signal (its number) stopped the build.
+    #[error("{path}: interrupted by signal {signal}")]
+    Interrupted {
+        /// The file.
+        path: String,
+        /// The signal.
+        signal: usize,
+    },
     /// The file reads but makes no solid (no faces, facets that do not close).
     #[error("{path}: {what}")]
     Shape {
@@ -121,9 +130,29 @@ pub enum ShapeError {
         /// The allowed range.
         why: &'static str,
     },
+    /// A parameter outside its documented range ([`ranges`]).
+    #[error("{field} = {} is out of range: {range}", crate::scene::resolve::show(*value))]
+    Range {
+        /// Which parameter.
+        field: &'static str,
+        /// The value given.
+        value: f32,
+        /// The range, as documented (`0.2 < table < 0.9`).
+        range: String,
+    },
     /// The planes do not enclose a finite solid.
     #[error("the facet planes do not enclose a finite solid")]
     Unbounded,
+    /// Corners of the solid lie closer than the mesh can tell apart (10⁻⁶): a size too
+    /// small beside another of the same shape.
+    #[error(
+        "the solid is too thin for its size: corners closer than 1e-6 would merge (make \
+         its smallest size larger, or its largest smaller)"
+    )]
+    TooThin,
+    /// A signal (its number) stopped the build.
+    #[error("interrupted by signal {0}")]
+    Interrupted(usize),
 }
 
 /// The gem shapes a sequence file can name.
@@ -281,78 +310,157 @@ impl Plane {
 
 const EPS: f64 = 1e-9;
 
+/// Planes polled between checks of the stop flag in [`convex_from_planes`].
+const POLL_PLANES: usize = 64;
+/// Consecutive faces of [`convex_from_planes`] tested against a plane as one box first.
+const CHUNK: usize = 32;
+
+/// A face of the solid being clipped: its facet id, its polygon, and the box around the
+/// polygon (centre, half extents) that lets a plane pass it by without looking at its
+/// vertices. A box rather than a sphere, because the faces of a solid being cut from the
+/// clipper's big box are often long and thin along an axis (a girdle facet before the table
+/// and the culet are cut), and a box bounds those tightly across their length.
+struct Face {
+    id: u32,
+    poly: Vec<DVec3>,
+    centre: DVec3,
+    half: DVec3,
+}
+
+impl Face {
+    fn new(id: u32, poly: Vec<DVec3>) -> Face {
+        let (lo, hi) = poly.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), v| (lo.min(*v), hi.max(*v)),
+        );
+        Face {
+            id,
+            poly,
+            centre: (lo + hi) / 2.0,
+            half: (hi - lo) / 2.0,
+        }
+    }
+
+    /// Whether every vertex lies more than [`EPS`] inside `p`, so that clipping by `p`
+    /// would keep the face exactly as it is and add nothing to the cap. The box's support
+    /// along `n` bounds every vertex's `n · v`, and the test is conservative by more than
+    /// the rounding of the dot products, so it never skips a face the exact test touches.
+    fn inside(&self, p: &Plane) -> bool {
+        let reach = p.n.abs().dot(self.half);
+        let slack = 1e-12 * (self.centre.abs().element_sum() + reach + p.d.abs() + 1.0);
+        p.n.dot(self.centre) - p.d + reach * (1.0 + 1e-12) + slack < -EPS
+    }
+}
+
 /// Intersects half-spaces into a closed convex mesh.
+///
+/// The clipper cuts a box by one plane after another; a plane only looks at the vertices of
+/// the faces whose bounding boxes it reaches, so a design of thousands of facets, each
+/// meeting a handful of others, is built in near-linear time. Faces are kept in the order
+/// they were made and a face no plane reaches is kept untouched, so the result is the
+/// same, to the bit, as clipping every face by every plane. The stop flag
+/// ([`crate::signals::raised`]) is polled every few planes: a signal ends the build with
+/// [`ShapeError::Interrupted`].
 pub(crate) fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
-    const L: f64 = 1e4;
+    // The box: 1e4 for every solid that fits well inside it (all built-in shapes at their
+    // usual sizes, and every design, which is built at unit size), else ten times the
+    // farthest plane, so a solid of the largest sizes allowed still fits.
+    let reach = planes.iter().map(|p| p.d.abs()).fold(0.0, f64::max);
+    let l = if reach <= 1e3 { 1e4 } else { reach * 10.0 };
     const BOX: u32 = u32::MAX;
-    let c = |x: f64, y: f64, z: f64| DVec3::new(x * L, y * L, z * L);
+    let c = |x: f64, y: f64, z: f64| DVec3::new(x * l, y * l, z * l);
     // The starting box, faces counter-clockwise from outside.
-    let mut faces: Vec<(u32, Vec<DVec3>)> = vec![
-        (
-            BOX,
-            vec![
-                c(1., -1., -1.),
-                c(1., 1., -1.),
-                c(1., 1., 1.),
-                c(1., -1., 1.),
-            ],
-        ),
-        (
-            BOX,
-            vec![
-                c(-1., -1., -1.),
-                c(-1., -1., 1.),
-                c(-1., 1., 1.),
-                c(-1., 1., -1.),
-            ],
-        ),
-        (
-            BOX,
-            vec![
-                c(-1., 1., -1.),
-                c(-1., 1., 1.),
-                c(1., 1., 1.),
-                c(1., 1., -1.),
-            ],
-        ),
-        (
-            BOX,
-            vec![
-                c(-1., -1., -1.),
-                c(1., -1., -1.),
-                c(1., -1., 1.),
-                c(-1., -1., 1.),
-            ],
-        ),
-        (
-            BOX,
-            vec![
-                c(-1., -1., 1.),
-                c(1., -1., 1.),
-                c(1., 1., 1.),
-                c(-1., 1., 1.),
-            ],
-        ),
-        (
-            BOX,
-            vec![
-                c(-1., -1., -1.),
-                c(-1., 1., -1.),
-                c(1., 1., -1.),
-                c(1., -1., -1.),
-            ],
-        ),
-    ];
-    for p in planes {
-        let cuts = faces
+    let mut faces: Vec<Face> = [
+        [
+            c(1., -1., -1.),
+            c(1., 1., -1.),
+            c(1., 1., 1.),
+            c(1., -1., 1.),
+        ],
+        [
+            c(-1., -1., -1.),
+            c(-1., -1., 1.),
+            c(-1., 1., 1.),
+            c(-1., 1., -1.),
+        ],
+        [
+            c(-1., 1., -1.),
+            c(-1., 1., 1.),
+            c(1., 1., 1.),
+            c(1., 1., -1.),
+        ],
+        [
+            c(-1., -1., -1.),
+            c(1., -1., -1.),
+            c(1., -1., 1.),
+            c(-1., -1., 1.),
+        ],
+        [
+            c(-1., -1., 1.),
+            c(1., -1., 1.),
+            c(1., 1., 1.),
+            c(-1., 1., 1.),
+        ],
+        [
+            c(-1., -1., -1.),
+            c(-1., 1., -1.),
+            c(1., 1., -1.),
+            c(1., -1., -1.),
+        ],
+    ]
+    .into_iter()
+    .map(|q| Face::new(BOX, q.to_vec()))
+    .collect();
+    // Faces are never removed while clipping (a face cut away entirely is left empty), so
+    // each run of CHUNK consecutive faces keeps its place, under a box around all of them.
+    // Clipping only shrinks faces, so a box made when its faces were larger still bounds
+    // them: a plane that passes a chunk's box by passes all its faces by.
+    let mut chunks: Vec<Face> = Vec::new();
+    let extend = |chunks: &mut Vec<Face>, i: usize, f: &Face| {
+        if i.is_multiple_of(CHUNK) {
+            chunks.push(Face::new(0, Vec::new()));
+            chunks[i / CHUNK].centre = f.centre;
+            chunks[i / CHUNK].half = f.half;
+        } else {
+            let c = &mut chunks[i / CHUNK];
+            let (lo, hi) = (
+                (c.centre - c.half).min(f.centre - f.half),
+                (c.centre + c.half).max(f.centre + f.half),
+            );
+            c.centre = (lo + hi) / 2.0;
+            c.half = (hi - lo) / 2.0;
+        }
+    };
+    for (i, f) in faces.iter().enumerate() {
+        extend(&mut chunks, i, f);
+    }
+    let mut reached: Vec<usize> = Vec::new();
+    for (k, p) in planes.iter().enumerate() {
+        if k.is_multiple_of(POLL_PLANES) {
+            let sig = crate::signals::raised();
+            if sig != 0 {
+                return Err(ShapeError::Interrupted(sig));
+            }
+        }
+        reached.clear();
+        for (ci, chunk) in chunks.iter().enumerate() {
+            if chunk.inside(p) {
+                continue;
+            }
+            let end = ((ci + 1) * CHUNK).min(faces.len());
+            reached.extend(
+                (ci * CHUNK..end).filter(|&i| faces[i].poly.len() >= 3 && !faces[i].inside(p)),
+            );
+        }
+        let cuts = reached
             .iter()
-            .any(|(_, f)| f.iter().any(|v| p.n.dot(*v) - p.d > EPS));
+            .any(|&i| faces[i].poly.iter().any(|v| p.n.dot(*v) - p.d > EPS));
         if !cuts {
             continue;
         }
         let mut cap: Vec<DVec3> = Vec::new();
-        let mut next = Vec::with_capacity(faces.len() + 1);
-        for (id, poly) in faces {
+        for &fi in &reached {
+            let poly = &faces[fi].poly;
             let mut out = Vec::with_capacity(poly.len() + 1);
             for i in 0..poly.len() {
                 let a = poly[i];
@@ -371,24 +479,33 @@ pub(crate) fn convex_from_planes(planes: &[Plane]) -> Result<Mesh, ShapeError> {
                     cap.push(x);
                 }
             }
-            if out.len() >= 3 {
-                next.push((id, out));
+            if out.len() < 3 {
+                out.clear();
             }
+            let id = faces[fi].id;
+            faces[fi] = Face::new(id, out);
         }
-        faces = next;
         let cap = order_polygon(cap, p.n);
         if cap.len() >= 3 {
-            faces.push((p.facet, cap));
+            let f = Face::new(p.facet, cap);
+            extend(&mut chunks, faces.len(), &f);
+            faces.push(f);
         }
     }
-    if faces.iter().any(|(id, _)| *id == BOX) || faces.is_empty() {
+    faces.retain(|f| f.poly.len() >= 3);
+    if faces.iter().any(|f| f.id == BOX) || faces.is_empty() {
         return Err(ShapeError::Unbounded);
     }
+    let faces: Vec<(u32, Vec<DVec3>)> = faces.into_iter().map(|f| (f.id, f.poly)).collect();
     let mut mesh = triangulate(&faces);
+    if !closed_with_every_face(&mesh, &faces) {
+        return Err(ShapeError::TooThin);
+    }
     // Keep the planes that made a face: the solid is exactly their intersection.
+    let made: std::collections::HashSet<u32> = faces.iter().map(|(id, _)| *id).collect();
     mesh.planes = planes
         .iter()
-        .filter(|p| faces.iter().any(|(id, _)| *id == p.facet))
+        .filter(|p| made.contains(&p.facet))
         .map(|p| (p.n.as_vec3(), p.d as f32))
         .collect();
     Ok(mesh)
@@ -420,15 +537,62 @@ fn order_polygon(mut pts: Vec<DVec3>, n: DVec3) -> Vec<DVec3> {
     out
 }
 
+/// Whether `mesh` is closed (every edge used once each way) and has a triangle on each of
+/// `faces`: false when corners closer than [`MERGE`] were merged, which happens only to a
+/// solid thinner somewhere than the mesh can hold.
+fn closed_with_every_face(mesh: &Mesh, faces: &[(u32, Vec<DVec3>)]) -> bool {
+    let mut edges: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            *edges.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let closed = edges
+        .iter()
+        .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1));
+    let with: std::collections::HashSet<u32> = mesh.facets.iter().copied().collect();
+    closed && faces.iter().all(|(id, _)| with.contains(id))
+}
+
+/// Merges corners closer than [`MERGE`] into one vertex.
+const MERGE: f32 = 1e-6;
+
 fn triangulate(faces: &[(u32, Vec<DVec3>)]) -> Mesh {
     let mut mesh = Mesh::default();
-    let index = |mesh: &mut Mesh, p: DVec3| -> u32 {
+    // A vertex is the first one made within MERGE of it, as a scan of all earlier vertices
+    // would find; a grid of cells twice that size finds the candidates among the cells
+    // around it instead, so the mesh of thousands of facets is indexed in linear time.
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+    let cell = |p: Vec3| {
+        (p.as_dvec3() / (2.0 * MERGE as f64))
+            .floor()
+            .as_i64vec3()
+            .to_array()
+    };
+    let mut index = |mesh: &mut Mesh, p: DVec3| -> u32 {
         let p = p.as_vec3();
-        if let Some(i) = mesh.positions.iter().position(|q| q.distance(p) < 1e-6) {
-            return i as u32;
+        let [x, y, z] = cell(p);
+        let mut found: Option<u32> = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    for &i in grid.get(&[x + dx, y + dy, z + dz]).into_iter().flatten() {
+                        if mesh.positions[i as usize].distance(p) < MERGE
+                            && found.is_none_or(|f| i < f)
+                        {
+                            found = Some(i);
+                        }
+                    }
+                }
+            }
         }
+        if let Some(i) = found {
+            return i;
+        }
+        let i = mesh.positions.len() as u32;
         mesh.positions.push(p);
-        (mesh.positions.len() - 1) as u32
+        grid.entry([x, y, z]).or_default().push(i);
+        i
     };
     for (facet, poly) in faces {
         let ids: Vec<u32> = poly.iter().map(|p| index(&mut mesh, *p)).collect();
@@ -458,15 +622,8 @@ pub(crate) fn check(
 
 /// A length: positive and within the bounds of [`crate::scene::limits`].
 pub(crate) fn positive(field: &'static str, v: f32) -> Result<f64, ShapeError> {
-    use crate::scene::limits::{MAX_COORDINATE, MIN_LENGTH};
     check(field, v, v > 0.0, "must be positive")?;
-    check(
-        field,
-        v,
-        (MIN_LENGTH..=MAX_COORDINATE).contains(&v),
-        "must be between 1e-6 and 1e6",
-    )?;
-    Ok(v as f64)
+    ranges::LENGTH.check(field, v)
 }
 
 fn box_planes(hx: f64, hy: f64, hz: f64) -> Vec<Plane> {
@@ -494,12 +651,7 @@ pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
             height,
             length,
         } => {
-            check(
-                "apex_deg",
-                *apex_deg,
-                *apex_deg > 0.0 && *apex_deg < 180.0,
-                "0 < apex < 180°",
-            )?;
+            ranges::PRISM_APEX.check("apex_deg", *apex_deg)?;
             let (h, l) = (positive("height", *height)?, positive("length", *length)?);
             let half = (*apex_deg as f64 / 2.0).to_radians();
             let apex = DVec3::new(0.0, h / 2.0, 0.0);
@@ -583,32 +735,15 @@ pub fn gem_mesh(shape: &Shape) -> Result<Mesh, ShapeError> {
 pub const BRILLIANT_GIRDLE_FACET_BASE: u32 = 100;
 
 fn brilliant_planes(b: &Brilliant) -> Result<Vec<Plane>, ShapeError> {
-    check(
-        "table",
-        b.table,
-        b.table > 0.2 && b.table < 0.9,
-        "0.2 < table < 0.9",
-    )?;
-    let angle = |f: &'static str, v: f32| {
-        check(f, v, v > 5.0 && v < 75.0, "5° < angle < 75°").map(|_| (v as f64).to_radians())
-    };
+    ranges::TABLE.check("table", b.table)?;
+    let angle = |f: &'static str, v: f32| ranges::BRILLIANT_ANGLE.check(f, v).map(f64::to_radians);
     let crown = angle("crown_deg", b.crown_deg)?;
     let pav = angle("pavilion_deg", b.pavilion_deg)?;
     let star = angle("star_deg", b.star_deg)?;
     let ug = angle("upper_girdle_deg", b.upper_girdle_deg)?;
     let lg = angle("lower_girdle_deg", b.lower_girdle_deg)?;
-    check(
-        "girdle",
-        b.girdle,
-        b.girdle >= 0.0 && b.girdle < 0.2,
-        "0 ≤ girdle < 0.2",
-    )?;
-    check(
-        "girdle_facets",
-        b.girdle_facets as f32,
-        b.girdle_facets >= 16 && b.girdle_facets <= 256,
-        "16 to 256",
-    )?;
+    ranges::GIRDLE.check("girdle", b.girdle)?;
+    ranges::GIRDLE_FACETS.check("girdle_facets", b.girdle_facets as f32)?;
     let r = 0.5;
     let g = b.girdle as f64 / 2.0;
     let t = b.table as f64 / 2.0;
