@@ -37,6 +37,10 @@ enum Command {
     Check {
         /// The sequence file (default: the built-in turntable).
         sequence: Option<PathBuf>,
+        /// Refuse any file the sequence names outside its directory (after symlinks).
+        /// Sets `input.confine: true`.
+        #[arg(long)]
+        confine: bool,
     },
     /// Print the statistics of a run: a per-frame table and totals.
     Stats {
@@ -57,7 +61,7 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
     },
     /// Assemble a contact sheet PNG of the EXR frames of one sequence in a directory, with
@@ -80,7 +84,7 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         sequence: Option<String>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
     },
     /// Make a movie of the frames of a sequence in a directory: .gif, .png (animated PNG),
@@ -95,7 +99,7 @@ enum Command {
         #[arg(long)]
         fps: Option<f32>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
         /// The sequence to show when the directory holds frames of several.
         #[arg(long, value_name = "NAME")]
@@ -210,6 +214,7 @@ fn measure(cmd: MeasureCmd) -> ExitCode {
                 min_luminance,
             } => {
                 let v: Vec<serde_json::Value> = m::coloured_share(&read(&frame)?, min_luminance)
+                    .map_err(|e| e.to_string())?
                     .into_iter()
                     .map(|(id, lit, share)| serde_json::json!({"id": id, "lit": lit, "coloured_share": share}))
                     .collect();
@@ -263,7 +268,7 @@ struct RenderArgs {
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
     /// With --shard: split the selection into runs of C consecutive frames, dealt to shards.
-    #[arg(long, value_name = "C")]
+    #[arg(long, value_name = "C", requires = "shard")]
     chunk: Option<u32>,
     /// Print what this task would render and skip, and render nothing.
     #[arg(long)]
@@ -274,8 +279,8 @@ struct RenderArgs {
     /// Also write a tone-mapped PNG beside each EXR.
     #[arg(long)]
     preview: bool,
-    /// Exposure of the previews, in stops.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    /// Exposure of the previews, in stops (with --preview).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, requires = "preview", value_parser = parse_stops)]
     exposure: f32,
     /// Samples per pixel.
     #[arg(long)]
@@ -302,6 +307,19 @@ struct RenderArgs {
     /// baseline to compare against. Sets `tracer.dispersion: false`.
     #[arg(long)]
     no_dispersion: bool,
+    /// Refuse any file the sequence names outside its directory (after symlinks). Sets
+    /// `input.confine: true`.
+    #[arg(long)]
+    confine: bool,
+}
+
+/// An exposure in stops: a finite number (NaN or infinity would make every pixel NaN or
+/// black).
+fn parse_stops(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{s:?} is not a number of stops")),
+    }
 }
 
 fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
@@ -394,6 +412,9 @@ fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
     }
     if args.no_dispersion {
         spec.tracer.dispersion = false;
+    }
+    if args.confine {
+        spec.input.confine = true;
     }
 }
 
@@ -503,9 +524,10 @@ fn main() -> ExitCode {
             print!("{}", materials_table(format));
             ExitCode::SUCCESS
         }
-        Command::Check { sequence } => {
+        Command::Check { sequence, confine } => {
             gemfire::signals::install();
-            match load(sequence.as_deref()).and_then(|(spec, file, base)| {
+            match load(sequence.as_deref()).and_then(|(mut spec, file, base)| {
+                spec.input.confine |= confine;
                 let text = sequence::to_ron(&spec);
                 resolve(spec, &file, &base).map(|mut scene| {
                     // The frames posed, to say which objects overlap where.

@@ -470,6 +470,12 @@ fn check_output_dir(dir: &Path) -> Result<(), RenderError> {
         path: dir.to_path_buf(),
         source,
     };
+    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(io(std::io::Error::other(
+            "is a file, not a directory: the output (--out or output.dir) must be a \
+             directory, which is created if missing",
+        )));
+    }
     std::fs::create_dir_all(dir).map_err(io)?;
     let probe = temp_path(&dir.join(".gemfire-write-check"));
     std::fs::write(&probe, b"").map_err(io)?;

@@ -92,7 +92,10 @@ fn coloured_shares_are_per_object() {
     for (i, id) in f.id.iter_mut().enumerate() {
         *id = if i % 10 < 5 { 1.0 } else { 2.0 };
     }
-    assert_eq!(coloured_share(&f, 0.01), vec![(1, 50, 0.0), (2, 50, 1.0)]);
+    assert_eq!(
+        coloured_share(&f, 0.01).unwrap(),
+        vec![(1, 50, 0.0), (2, 50, 1.0)]
+    );
 }
 
 #[test]

@@ -163,7 +163,7 @@ fn an_unwritable_output_is_named_as_given_and_nan_exposure_is_refused() {
     );
     let (code, err) = run(&["movie", &out, "--exposure", "NaN"], None);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--exposure NaN"), "{err}");
+    assert!(err.contains("--exposure") && err.contains("NaN"), "{err}");
 }
 
 #[test]

@@ -160,9 +160,11 @@ impl Film {
         let provenance = provenance_of(&layer.attributes);
         let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
         let mut film = Film::new(w, h);
-        // Cost channels a file lacks stay empty (not zero), so a heat map can say so.
+        // Cost channels and ids a file lacks stay empty (not zero), so a heat map or a
+        // measure can say so.
         film.splits.clear();
         film.rays.clear();
+        film.id.clear();
         for ch in &layer.channel_data.list {
             let values: Vec<f32> = ch.sample_data.values_as_f32().collect();
             let name = ch.name.to_string();

@@ -11,12 +11,47 @@ pub enum Format {
     Table,
     /// `id,name,n_B,n_C,n_D,n_F,n_G,V_D,DISP`.
     Csv,
+    /// `{"lines_nm": {…}, "materials": [{"id", "name", "n": {"B": …}, "V_D", "DISP"}]}`.
+    Json,
 }
 
 /// Renders every preset: n at the Fraunhofer lines B C D F G, V_D and DISP = n_G − n_B.
 pub fn materials_table(format: Format) -> String {
     let mut out = String::new();
     match format {
+        Format::Json => {
+            const LINES: [(&str, f64); 5] = [
+                ("B", 687.0),
+                ("C", 656.3),
+                ("D", 589.3),
+                ("F", 486.1),
+                ("G", 430.8),
+            ];
+            let materials: Vec<serde_json::Value> = presets()
+                .iter()
+                .map(|p| {
+                    let c = constants(&p.model);
+                    let n: serde_json::Map<String, serde_json::Value> = LINES
+                        .iter()
+                        .zip(c.n)
+                        .map(|((l, _), n)| (l.to_string(), serde_json::json!(n)))
+                        .collect();
+                    serde_json::json!({
+                        "id": p.id, "name": p.name, "n": n,
+                        "V_D": c.abbe_d, "DISP": c.disp,
+                    })
+                })
+                .collect();
+            let lines: serde_json::Map<String, serde_json::Value> = LINES
+                .iter()
+                .map(|(l, nm)| (l.to_string(), serde_json::json!(nm)))
+                .collect();
+            out = serde_json::to_string_pretty(
+                &serde_json::json!({ "lines_nm": lines, "materials": materials }),
+            )
+            .unwrap_or_default();
+            out.push('\n');
+        }
         Format::Csv => {
             out.push_str("id,name,n_B,n_C,n_D,n_F,n_G,V_D,DISP\n");
             for p in presets() {

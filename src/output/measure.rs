@@ -32,6 +32,9 @@ pub enum MeasureError {
     /// Nothing to measure.
     #[error("{0}")]
     Empty(&'static str),
+    /// A parameter that is not a usable number (NaN, infinite).
+    #[error("{0}")]
+    Value(String),
 }
 
 /// CIE Y of a linear sRGB pixel.
@@ -167,6 +170,11 @@ pub const SATURATED: f32 = 0.2;
 
 /// Areas above `thresholds` and the fringe structure along the highlight's widest row.
 pub fn highlight(f: &Film, thresholds: &[f32]) -> Result<Highlight, MeasureError> {
+    if let Some(t) = thresholds.iter().find(|t| !t.is_finite()) {
+        return Err(MeasureError::Value(format!(
+            "--threshold {t} is not a luminance: give a finite number"
+        )));
+    }
     let low = thresholds.iter().copied().fold(f32::INFINITY, f32::min);
     if !low.is_finite() {
         return Err(MeasureError::Empty("no threshold given"));
@@ -216,7 +224,21 @@ pub fn highlight(f: &Film, thresholds: &[f32]) -> Result<Highlight, MeasureError
 
 /// Per object id (the `id` channel, 0 = background skipped): (id, lit pixels, share of
 /// them saturated). A pixel is lit when its luminance is at least `min_luminance`.
-pub fn coloured_share(f: &Film, min_luminance: f32) -> Vec<(u32, usize, f64)> {
+pub fn coloured_share(
+    f: &Film,
+    min_luminance: f32,
+) -> Result<Vec<(u32, usize, f64)>, MeasureError> {
+    if !min_luminance.is_finite() {
+        return Err(MeasureError::Value(format!(
+            "--min-luminance {min_luminance} is not a luminance: give a finite number"
+        )));
+    }
+    if f.id.len() != f.rgba.len() {
+        return Err(MeasureError::Empty(
+            "the frame has no `id` channel (the object ids gemfire writes): nothing tells \
+             its objects apart",
+        ));
+    }
     let mut by: std::collections::BTreeMap<u32, (usize, usize)> = Default::default();
     for (p, id) in f.rgba.iter().zip(&f.id) {
         let id = *id as u32;
@@ -227,9 +249,10 @@ pub fn coloured_share(f: &Film, min_luminance: f32) -> Vec<(u32, usize, f64)> {
         e.0 += 1;
         e.1 += (saturation(*p) >= SATURATED) as usize;
     }
-    by.into_iter()
+    Ok(by
+        .into_iter()
         .map(|(id, (lit, col))| (id, lit, col as f64 / lit as f64))
-        .collect()
+        .collect())
 }
 
 /// The `count` brightest local maxima of the luminance summed over columns (`columns`) or

@@ -34,6 +34,8 @@ pub fn settings_hash(scene: &Scene) -> String {
     let mut spec = scene.spec.clone();
     spec.output.dir.clear();
     spec.output.pattern.clear();
+    // Where inputs may come from changes no pixel.
+    spec.input = Default::default();
     let mut h = Sha256::new();
     h.update(b"gemfire settings v1\0");
     h.update(major_minor().as_bytes());

@@ -44,6 +44,49 @@ struct Check<'a> {
 }
 
 impl Check<'_> {
+    /// The path of a file the sequence names at `field`: `path` relative to `base_dir`;
+    /// with `confine`, resolved (symlinks and `..`) and refused unless it lies under the
+    /// resolved `base_dir`. The resolved path is what is then read, so a link swapped after
+    /// the check is not followed out.
+    fn input_path(
+        &self,
+        field: &str,
+        base_dir: &Path,
+        path: &str,
+        confine: bool,
+    ) -> Result<std::path::PathBuf, SequenceError> {
+        let p = base_dir.join(path);
+        if !confine {
+            return Ok(p);
+        }
+        let base = if base_dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            base_dir
+        };
+        let root = std::fs::canonicalize(base).map_err(|e| {
+            self.err(
+                field,
+                format!("{}: {e}", quote(&base.display().to_string())),
+            )
+        })?;
+        let real = std::fs::canonicalize(&p)
+            .map_err(|e| self.err(field, format!("{}: {e}", quote(&p.display().to_string()))))?;
+        if !real.starts_with(&root) {
+            return Err(self.err(
+                field,
+                format!(
+                    "{} lies outside the sequence's directory {} (at {}), and input.confine \
+                     (--confine) allows only files under it",
+                    quote(path),
+                    quote(&root.display().to_string()),
+                    quote(&real.display().to_string())
+                ),
+            ));
+        }
+        Ok(real)
+    }
+
     fn err(&self, field: impl Into<String>, msg: impl Into<String>) -> SequenceError {
         SequenceError::Invalid {
             file: self.file.to_string(),
@@ -512,15 +555,26 @@ pub fn resolve(spec: SequenceSpec, file: &str, base_dir: &Path) -> Result<Scene,
             ));
         }
     }
+    let confine = spec.input.confine;
     for (i, g) in spec.gems.iter().enumerate() {
         let field = format!("gems[{i}]");
         let mesh = match &g.shape {
             Shape::Obj { path } => {
-                let p = base_dir.join(path);
-                load_obj(&p).map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?
+                let p = c.input_path(&format!("{field}.shape.path"), base_dir, path, confine)?;
+                let mesh = load_obj(&p)
+                    .map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?;
+                // Only a refracting solid needs a closed, outward surface: a mirror or a
+                // diffuse floor may be a single sheet.
+                if matches!(g.material, MaterialSpec::Dielectric { .. }) {
+                    for w in crate::shapes::obj::solid_warnings(&mesh, &p.display().to_string()) {
+                        eprintln!("warning: {field}: {w}");
+                    }
+                }
+                mesh
             }
             Shape::Asc { path } => {
-                let stone = crate::shapes::asc::load(&base_dir.join(path))
+                let p = c.input_path(&format!("{field}.shape.path"), base_dir, path, confine)?;
+                let stone = crate::shapes::asc::load(&p)
                     .map_err(|e| c.err(format!("{field}.shape.path"), e.to_string()))?;
                 for w in &stone.warnings {
                     eprintln!("warning: {w}");
@@ -596,7 +650,7 @@ fn check_environment(
     c.bounded("environment.rotation_deg", *rotation_deg, MAX_ANGLE_DEG)?;
     let (field, map) = match e {
         EnvironmentSpec::File { path, .. } => {
-            let p = base_dir.join(path);
+            let p = c.input_path("environment.path", base_dir, path, spec.input.confine)?;
             let map = read_exr(&p).map_err(|e| {
                 c.err(
                     "environment.path",

@@ -47,6 +47,25 @@ pub struct SequenceSpec {
     /// An HDR environment around the scene (replaces `tracer.background`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub environment: Option<EnvironmentSpec>,
+    /// How the files the sequence names are read.
+    #[serde(default, skip_serializing_if = "InputSpec::is_default")]
+    pub input: InputSpec,
+}
+
+/// How the files a sequence names (meshes, designs, environment maps) are read.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InputSpec {
+    /// Refuse any file that does not lie under the sequence file's directory once symlinks
+    /// are resolved (`../x.asc`, an absolute path, a link pointing out): for farms that run
+    /// sequences they did not write. `gemfire render --confine` sets it.
+    pub confine: bool,
+}
+
+impl InputSpec {
+    fn is_default(&self) -> bool {
+        *self == InputSpec::default()
+    }
 }
 
 /// An equirectangular environment map (the convention is in [`crate::trace::environment`]).
@@ -580,8 +599,20 @@ pub fn parse(text: &str, file: &str) -> Result<SequenceSpec, SequenceError> {
             file: file.to_string(),
             line: e.span.start.line,
             col: e.span.start.col,
-            msg: e.code.to_string(),
+            msg: syntax_message(&e.code),
         })
+}
+
+/// RON's message for a syntax error, except where it misleads: a value written where a
+/// field name belongs (`Prism(60)`) is not a raw identifier to escape, but a missing name.
+fn syntax_message(e: &ron::Error) -> String {
+    match e {
+        ron::Error::SuggestRawIdentifier(found) => format!(
+            "expected a field name, found {found:?}: fields are written with their names, \
+             as in `Prism(apex_deg: 60)` (docs/sequence-format.md lists them)"
+        ),
+        e => e.to_string(),
+    }
 }
 
 /// Reads and parses a sequence file: a regular UTF-8 file of at most

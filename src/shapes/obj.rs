@@ -18,6 +18,36 @@ pub fn load_obj(path: &Path) -> Result<Mesh, MeshFileError> {
     parse_obj(&text, &name)
 }
 
+/// What is wrong with a mesh that is to be a refracting solid, for warnings: an open
+/// surface (edges that bound one face only: a ray entering it may never leave), and a
+/// closed one whose faces point inward (negative volume: inside and outside swapped, so
+/// every refraction goes the wrong way). `name` names the file.
+pub fn solid_warnings(mesh: &Mesh, name: &str) -> Vec<String> {
+    let mut edges = std::collections::HashSet::new();
+    for t in &mesh.triangles {
+        for k in 0..3 {
+            edges.insert((t[k], t[(k + 1) % 3]));
+        }
+    }
+    let open = edges
+        .iter()
+        .filter(|(a, b)| !edges.contains(&(*b, *a)))
+        .count();
+    if open > 0 {
+        return vec![format!(
+            "{name}: the mesh is open: {open} edges bound only one face, so light may enter \
+             the solid and never leave it (close the mesh, or orient its faces alike)"
+        )];
+    }
+    if mesh.volume() < 0.0 {
+        return vec![format!(
+            "{name}: the mesh is inside out: its faces point inward (its volume is \
+             negative), so inside and outside are swapped (reverse each face's vertex order)"
+        )];
+    }
+    Vec::new()
+}
+
 /// Parses OBJ text; `name` is used in error messages.
 pub fn parse_obj(text: &str, name: &str) -> Result<Mesh, MeshFileError> {
     let mut mesh = Mesh::default();
