@@ -33,5 +33,6 @@ pub mod output;
 pub mod render;
 pub mod scene;
 pub mod shapes;
+pub mod signals;
 pub mod spectral;
 pub mod trace;

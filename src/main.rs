@@ -6,8 +6,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
-use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
@@ -39,6 +37,10 @@ enum Command {
     Check {
         /// The sequence file (default: the built-in turntable).
         sequence: Option<PathBuf>,
+        /// Refuse any file the sequence names outside its directory (after symlinks).
+        /// Sets `input.confine: true`.
+        #[arg(long)]
+        confine: bool,
     },
     /// Print the statistics of a run: a per-frame table and totals.
     Stats {
@@ -59,7 +61,7 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
     },
     /// Assemble a contact sheet PNG of the EXR frames of one sequence in a directory, with
@@ -82,7 +84,7 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         sequence: Option<String>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
     },
     /// Make a movie of the frames of a sequence in a directory: .gif, .png (animated PNG),
@@ -97,7 +99,7 @@ enum Command {
         #[arg(long)]
         fps: Option<f32>,
         /// Exposure in stops.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_stops)]
         exposure: f32,
         /// The sequence to show when the directory holds frames of several.
         #[arg(long, value_name = "NAME")]
@@ -212,6 +214,7 @@ fn measure(cmd: MeasureCmd) -> ExitCode {
                 min_luminance,
             } => {
                 let v: Vec<serde_json::Value> = m::coloured_share(&read(&frame)?, min_luminance)
+                    .map_err(|e| e.to_string())?
                     .into_iter()
                     .map(|(id, lit, share)| serde_json::json!({"id": id, "lit": lit, "coloured_share": share}))
                     .collect();
@@ -265,7 +268,7 @@ struct RenderArgs {
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
     /// With --shard: split the selection into runs of C consecutive frames, dealt to shards.
-    #[arg(long, value_name = "C")]
+    #[arg(long, value_name = "C", requires = "shard")]
     chunk: Option<u32>,
     /// Print what this task would render and skip, and render nothing.
     #[arg(long)]
@@ -276,8 +279,8 @@ struct RenderArgs {
     /// Also write a tone-mapped PNG beside each EXR.
     #[arg(long)]
     preview: bool,
-    /// Exposure of the previews, in stops.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    /// Exposure of the previews, in stops (with --preview).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, requires = "preview", value_parser = parse_stops)]
     exposure: f32,
     /// Samples per pixel.
     #[arg(long)]
@@ -304,6 +307,19 @@ struct RenderArgs {
     /// baseline to compare against. Sets `tracer.dispersion: false`.
     #[arg(long)]
     no_dispersion: bool,
+    /// Refuse any file the sequence names outside its directory (after symlinks). Sets
+    /// `input.confine: true`.
+    #[arg(long)]
+    confine: bool,
+}
+
+/// An exposure in stops: a finite number (NaN or infinity would make every pixel NaN or
+/// black).
+fn parse_stops(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{s:?} is not a number of stops")),
+    }
 }
 
 /// `gemfire profile`'s flags: the render's, and how many times to repeat each render.
@@ -342,6 +358,24 @@ fn load(path: Option<&Path>) -> Result<(SequenceSpec, String, PathBuf), Sequence
     }
 }
 
+/// Exits 128 + the signal that stopped the command (130 SIGINT, 143 SIGTERM).
+fn interrupted() -> ExitCode {
+    let sig = gemfire::signals::raised().max(2);
+    fail(
+        gemfire::signals::exit_code(sig),
+        format!("interrupted by signal {sig}"),
+    )
+}
+
+/// Bad usage or input (exit 2), unless a signal cut the work short (then 128 + it): a stop
+/// during a long build surfaces as the build's error.
+fn bad_input(e: impl std::fmt::Display) -> ExitCode {
+    if gemfire::signals::raised() != 0 {
+        return interrupted();
+    }
+    fail(2, e)
+}
+
 /// Prints an error and gives its exit code.
 fn fail(code: u8, e: impl std::fmt::Display) -> ExitCode {
     eprintln!("gemfire: {e}");
@@ -368,21 +402,6 @@ fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
     })
 }
 
-/// Installs SIGINT and SIGTERM handlers: the first signal asks the run to stop (it
-/// abandons the frame in hand within a second, removes its temporary file and exits 130 or
-/// 143); a second one exits at once.
-fn stop_flag() -> Arc<AtomicUsize> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let stop = Arc::new(AtomicUsize::new(0));
-    let seen = Arc::new(AtomicBool::new(false));
-    for sig in [SIGINT, SIGTERM] {
-        let _ = signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, seen.clone());
-        let _ = signal_hook::flag::register(sig, seen.clone());
-        let _ = signal_hook::flag::register_usize(sig, stop.clone(), sig as usize);
-    }
-    stop
-}
-
 /// Applies the command-line overrides of `args` to a sequence.
 fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
     if let Some(v) = args.spp {
@@ -406,10 +425,13 @@ fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
     if args.no_dispersion {
         spec.tracer.dispersion = false;
     }
+    if args.confine {
+        spec.input.confine = true;
+    }
 }
 
 fn render(args: RenderArgs) -> ExitCode {
-    let stop = stop_flag();
+    let stop = gemfire::signals::install();
     let (mut spec, file, base) = match load(args.sequence.as_deref()) {
         Ok(v) => v,
         Err(e) => return fail(2, e),
@@ -419,7 +441,7 @@ fn render(args: RenderArgs) -> ExitCode {
     // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let frames = match select(&args, scene.spec.frames) {
         Ok(f) => f,
@@ -465,7 +487,7 @@ fn profile(p: ProfileArgs) -> ExitCode {
             format!("profile writes no files, so it cannot honour {flag}: render with it instead"),
         );
     }
-    let stop = stop_flag();
+    let stop = gemfire::signals::install();
     let (mut spec, file, base) = match load(args.sequence.as_deref()) {
         Ok(v) => v,
         Err(e) => return fail(2, e),
@@ -476,11 +498,11 @@ fn profile(p: ProfileArgs) -> ExitCode {
     constant.tracer.dispersion = false;
     let mut dispersive = match resolve(spec, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let mut baseline = match resolve(constant, &file, &base) {
         Ok(s) => s,
-        Err(e) => return fail(2, e),
+        Err(e) => return bad_input(e),
     };
     let frames = match select(&args, dispersive.spec.frames) {
         Ok(f) => f,
@@ -496,11 +518,6 @@ fn profile(p: ProfileArgs) -> ExitCode {
     let hooks = Hooks {
         on_tile: &|_| {},
         stop: &stop,
-    };
-    // A signal's own exit code: 130 for SIGINT, 143 for SIGTERM.
-    let interrupted = || {
-        let sig = stop.load(std::sync::atomic::Ordering::Relaxed);
-        fail(128 + sig.min(127) as u8, "interrupted")
     };
     let mut rows = Vec::new();
     for &f in &frames {
@@ -545,8 +562,10 @@ fn main() -> ExitCode {
             print!("{}", materials_table(format));
             ExitCode::SUCCESS
         }
-        Command::Check { sequence } => {
-            match load(sequence.as_deref()).and_then(|(spec, file, base)| {
+        Command::Check { sequence, confine } => {
+            gemfire::signals::install();
+            match load(sequence.as_deref()).and_then(|(mut spec, file, base)| {
+                spec.input.confine |= confine;
                 let text = sequence::to_ron(&spec);
                 resolve(spec, &file, &base).map(|mut scene| {
                     // The frames posed, to say which objects overlap where.
@@ -561,7 +580,7 @@ fn main() -> ExitCode {
                     println!("{text}");
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(2, e),
+                Err(e) => bad_input(e),
             }
         }
         Command::Stats {
@@ -620,25 +639,29 @@ fn main() -> ExitCode {
             fps,
             exposure,
             sequence,
-        } => match gemfire::output::movie::movie(
-            &dir,
-            output.as_deref(),
-            fps,
-            exposure,
-            sequence.as_deref(),
-        ) {
-            Ok(m) => {
-                eprintln!(
-                    "{}: {} frames at {} fps -> {}",
-                    m.sequence,
-                    m.frames,
-                    m.fps,
-                    m.path.display()
-                );
-                ExitCode::SUCCESS
+        } => {
+            gemfire::signals::install();
+            let made = gemfire::output::movie::movie(
+                &dir,
+                output.as_deref(),
+                fps,
+                exposure,
+                sequence.as_deref(),
+            );
+            match made {
+                Ok(m) => {
+                    eprintln!(
+                        "{}: {} frames at {} fps -> {}",
+                        m.sequence,
+                        m.frames,
+                        m.fps,
+                        m.path.display()
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(e.exit_code(), e),
             }
-            Err(e) => fail(e.exit_code(), e),
-        },
+        }
         Command::Heatmap {
             frame,
             output,
