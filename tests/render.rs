@@ -324,3 +324,49 @@ fn absorption_follows_beer_lambert_along_the_path_inside() {
     let p = film.rgba[film.rgba.len() / 2];
     assert!(p[2] > 1.5 * p[0], "blue exceeds red: {p:?}");
 }
+
+/// Every shipped sequence (and the bench scene) renders frame 1 to the same bytes on one
+/// thread and on two, with dispersion and without: the farm's promise that a frame does not
+/// depend on the machine's thread count, held on every scene a user starts from (small, with
+/// few caustic photons, so the whole set takes seconds).
+#[test]
+fn every_shipped_sequence_is_bit_identical_on_one_and_two_threads() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("sequences"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    files.sort();
+    files.push(dir.join("benches/backlit.ron"));
+    assert!(files.len() >= 10, "{files:?}");
+    for path in &files {
+        for dispersion in [true, false] {
+            let encode = |threads: usize| {
+                let mut spec = gemfire::scene::sequence::load(path).unwrap();
+                spec.output.resolution = (24, 18);
+                spec.tracer.spp = 2;
+                spec.tracer.dispersion = dispersion;
+                if let Some(c) = &mut spec.tracer.caustics {
+                    c.photons = c.photons.min(4096);
+                    c.passes = c.passes.min(2);
+                }
+                let mut s =
+                    gemfire::scene::resolve::resolve(spec, "<test>", path.parent().unwrap())
+                        .unwrap();
+                let frame = 1.min(s.spec.frames - 1);
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (film, _) = pool.install(|| {
+                    gemfire::render::render_one(&mut s, frame, gemfire::render::Hooks::none())
+                        .unwrap()
+                });
+                film.encode_exr().unwrap()
+            };
+            let name = path.display();
+            assert_eq!(encode(1), encode(2), "{name}, dispersion {dispersion}");
+        }
+    }
+}
