@@ -186,13 +186,8 @@ mod tests {
     /// at normal incidence; and at the extremes of weight that stay finite.
     #[test]
     fn four_lanes_are_the_scalar_event_to_the_bit() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut u = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut rng = crate::trace::sampler::Sampler::photon(18, 0, 0);
+        let mut u = move || rng.next_photon();
         let mut cases = Vec::new();
         for _ in 0..20_000 {
             let ns = Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize();
