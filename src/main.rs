@@ -15,7 +15,7 @@ use gemfire::output::{report, stats};
 use gemfire::render::{render_one, run, Hooks, RunOptions};
 use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{
-    self, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE,
+    self, LaneWidth, SequenceError, SequenceSpec, WavelengthMode, DEFAULT_SEQUENCE,
 };
 
 #[derive(Parser)]
@@ -437,6 +437,10 @@ fn render(args: RenderArgs) -> ExitCode {
         Err(e) => return fail(2, e),
     };
     apply_overrides(&mut spec, &args);
+    spec.tracer.lanes = match LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref()) {
+        Ok(w) => w,
+        Err(e) => return fail(2, e),
+    };
     // The whole sequence (after the overrides) is checked before the frame selection, so
     // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
@@ -493,6 +497,10 @@ fn profile(p: ProfileArgs) -> ExitCode {
         Err(e) => return fail(2, e),
     };
     apply_overrides(&mut spec, &args);
+    spec.tracer.lanes = match LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref()) {
+        Ok(w) => w,
+        Err(e) => return fail(2, e),
+    };
     let mut constant = spec.clone();
     spec.tracer.dispersion = true;
     constant.tracer.dispersion = false;
@@ -539,6 +547,12 @@ fn profile(p: ProfileArgs) -> ExitCode {
         rows.push(row);
     }
     print!("{}", stats::profile_table(&rows));
+    let lanes = dispersive.spec.tracer.lanes;
+    println!(
+        "lanes: {} to a bundle step (GEMFIRE_SIMD={})",
+        lanes.lanes(),
+        lanes.name()
+    );
     ExitCode::SUCCESS
 }
 

@@ -510,3 +510,55 @@ fn grey_white_rays_match_spectral_ones() {
         c
     });
 }
+
+/// `GEMFIRE_SIMD` picks the lane width: `scalar` and `sse` render the same bytes, an unknown
+/// name or a width this build lacks exits 2 naming the widths there are, and `profile` says
+/// which width it used.
+#[test]
+fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
+    let dir = util::tempdir();
+    let seq = dir.path().join("b.ron");
+    std::fs::write(&seq, BRILLIANT).unwrap();
+    let seq_s = seq.to_str().unwrap();
+    let run = |simd: &str, out: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gemfire"))
+            .args(["render", seq_s, "--out", out])
+            .env("GEMFIRE_SIMD", simd)
+            .output()
+            .unwrap()
+    };
+    let mut frames = Vec::new();
+    for simd in ["scalar", "sse", "auto"] {
+        let out = dir.path().join(simd);
+        let r = run(simd, out.to_str().unwrap());
+        assert!(
+            r.status.success(),
+            "{simd}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        frames.push(std::fs::read(out.join("b.0000.exr")).unwrap());
+    }
+    assert_eq!(frames[0], frames[1], "scalar against sse");
+    assert_eq!(frames[1], frames[2], "sse against auto");
+    for simd in ["avx512", "avx2", "wide"] {
+        let out = dir.path().join(simd);
+        let r = run(simd, out.to_str().unwrap());
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{simd}: {err}");
+        assert!(
+            err.contains("GEMFIRE_SIMD") && err.contains("scalar"),
+            "{err}"
+        );
+        assert!(!out.exists(), "{simd} wrote {out:?}");
+    }
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args(["profile", seq_s, "--spp", "1"])
+        .env("GEMFIRE_SIMD", "scalar")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.contains("lanes: 1 to a bundle step (GEMFIRE_SIMD=scalar)"),
+        "{text}"
+    );
+}

@@ -326,11 +326,13 @@ fn absorption_follows_beer_lambert_along_the_path_inside() {
 }
 
 /// Every shipped sequence (and the bench scene) renders frame 1 to the same bytes on one
-/// thread and on two, with dispersion and without: the farm's promise that a frame does not
-/// depend on the machine's thread count, held on every scene a user starts from (small, with
-/// few caustic photons, so the whole set takes seconds).
+/// thread and on two, and at every lane width (`GEMFIRE_SIMD`: scalar and sse), with
+/// dispersion and without: the farm's promise that a frame does not depend on the machine,
+/// held on every scene a user starts from (small, with few caustic photons, so the whole set
+/// takes seconds).
 #[test]
-fn every_shipped_sequence_is_bit_identical_on_one_and_two_threads() {
+fn every_shipped_sequence_is_bit_identical_on_any_thread_count_and_lane_width() {
+    use gemfire::scene::sequence::LaneWidth;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("sequences"))
         .unwrap()
@@ -342,8 +344,9 @@ fn every_shipped_sequence_is_bit_identical_on_one_and_two_threads() {
     assert!(files.len() >= 10, "{files:?}");
     for path in &files {
         for dispersion in [true, false] {
-            let encode = |threads: usize| {
+            let encode = |threads: usize, lanes: LaneWidth| {
                 let mut spec = gemfire::scene::sequence::load(path).unwrap();
+                spec.tracer.lanes = lanes;
                 spec.output.resolution = (24, 18);
                 spec.tracer.spp = 2;
                 spec.tracer.dispersion = dispersion;
@@ -366,7 +369,17 @@ fn every_shipped_sequence_is_bit_identical_on_one_and_two_threads() {
                 film.encode_exr().unwrap()
             };
             let name = path.display();
-            assert_eq!(encode(1), encode(2), "{name}, dispersion {dispersion}");
+            let sse = encode(2, LaneWidth::Sse);
+            assert_eq!(
+                encode(1, LaneWidth::Sse),
+                sse,
+                "{name}, dispersion {dispersion}"
+            );
+            assert_eq!(
+                encode(2, LaneWidth::Scalar),
+                sse,
+                "{name}, dispersion {dispersion}: scalar lanes against four"
+            );
         }
     }
 }

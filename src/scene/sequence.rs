@@ -144,6 +144,81 @@ pub enum WavelengthMode {
     Stratified,
 }
 
+/// How many lanes of a wavelength bundle one SIMD step takes (`GEMFIRE_SIMD`). Every width
+/// computes each lane with the same operations in the same order, so frames are the same
+/// bytes at every width; only the time differs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LaneWidth {
+    /// One lane at a time (`GEMFIRE_SIMD=scalar`): the reference.
+    Scalar,
+    /// Four lanes to a step (`sse`; SSE2 on x86-64, NEON on aarch64): the default.
+    #[default]
+    Sse,
+}
+
+impl LaneWidth {
+    /// The width named by `GEMFIRE_SIMD` (`auto`, or unset, is the widest this build has),
+    /// or why the name cannot be honoured on this machine and build.
+    pub fn from_env(value: Option<&str>) -> Result<LaneWidth, String> {
+        let has = |f: &str| cpu_has(f);
+        let widths = format!(
+            "this build steps scalar or sse (4 lanes); the CPU has {}",
+            ["sse2", "avx2", "avx512f"]
+                .iter()
+                .filter(|f| has(f))
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        match value.map(str::trim) {
+            None | Some("") | Some("auto") => Ok(LaneWidth::Sse),
+            Some("scalar") => Ok(LaneWidth::Scalar),
+            Some("sse") => Ok(LaneWidth::Sse),
+            Some(w @ ("avx2" | "avx512")) => Err(format!(
+                "GEMFIRE_SIMD={w}: {} lanes are not built yet ({widths})",
+                if w == "avx2" { 8 } else { 16 }
+            )),
+            Some(other) => Err(format!(
+                "GEMFIRE_SIMD={other:?} is not one of auto, scalar, sse, avx2, avx512 ({widths})"
+            )),
+        }
+    }
+
+    /// Lanes a step takes.
+    pub fn lanes(self) -> u32 {
+        match self {
+            LaneWidth::Scalar => 1,
+            LaneWidth::Sse => 4,
+        }
+    }
+
+    /// Its `GEMFIRE_SIMD` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LaneWidth::Scalar => "scalar",
+            LaneWidth::Sse => "sse",
+        }
+    }
+}
+
+/// Whether the CPU reports feature `f` (x86-64 only; elsewhere none of these).
+fn cpu_has(f: &str) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match f {
+            "sse2" => std::arch::is_x86_feature_detected!("sse2"),
+            "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+            "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+            _ => false,
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = f;
+        false
+    }
+}
+
 /// Settings of the tracer (Tungsten keeps these in one plain struct too).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -176,6 +251,11 @@ pub struct TracerSettings {
     #[serde(skip)]
     #[doc(hidden)]
     pub per_ray: bool,
+    /// How many lanes of a wavelength bundle one step takes: chosen at run time
+    /// (`GEMFIRE_SIMD`), never read from or written to a file, since every width gives the
+    /// same bytes.
+    #[serde(skip)]
+    pub lanes: LaneWidth,
     /// Caustics by progressive photon mapping (`crate::trace::caustics`): `None` (the
     /// default) renders diffuse surfaces lit directly only, exactly as before.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -214,6 +294,7 @@ impl Default for TracerSettings {
             caustics: None,
             dispersion: true,
             per_ray: false,
+            lanes: LaneWidth::Sse,
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use glam::{BVec4A, Vec3, Vec4};
 
+use crate::scene::sequence::LaneWidth;
 use crate::spectral::optics::reflect;
 use crate::spectral::spectrum::Smooth;
 use crate::trace::frame_scene::Surface;
@@ -219,7 +220,7 @@ impl Tracer<'_> {
                 let g = (n - i).min(4);
                 let k0 = start + i;
                 let sc = &mut *w.scratch;
-                if g <= 2 {
+                if g <= 2 || self.settings.lanes == LaneWidth::Scalar {
                     // One or two lanes: the scalar search from the facet of the lane before
                     // (four neighbours to a step) and the scalar step cost less than a
                     // four-lane step with lanes of nothing; three lanes take the four-lane
