@@ -11,8 +11,8 @@ use glam::Vec3;
 use gemfire::cancel::NEVER;
 use gemfire::scene::resolve::resolve;
 use gemfire::scene::sequence::{load, CausticSettings, TracerSettings};
-use gemfire::trace::caustics::build;
 use gemfire::trace::frame_scene::FrameScene;
+use gemfire::trace::photon::build;
 
 /// Frame 0 of a sequence file with `photons` photons in one pass.
 fn frame(path: &str, photons: u32) -> (FrameScene, TracerSettings, CausticSettings) {

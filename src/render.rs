@@ -25,8 +25,9 @@ use crate::scene::resolve::Scene;
 use crate::scene::sequence::TracerSettings;
 use crate::signals::{remove_stale_temps, temp_path, write_synced, TempFile};
 use crate::spectral::colour::xyz_to_srgb_matrix;
-use crate::trace::caustics::{self, PhotonStats};
+use crate::trace::caustics::PhotonStats;
 use crate::trace::frame_scene::FrameScene;
+use crate::trace::photon;
 use crate::trace::sampler::{radical_inverse2, Purpose, Sampler};
 use crate::trace::tracer::{Scratch, Tracer};
 
@@ -144,7 +145,7 @@ pub fn render_frame_passes(
     let mut caustic = None;
     let mut photon_stats = PhotonStats::default();
     if let Some(c) = &settings.caustics {
-        let (map, st) = caustics::build(fs, settings, c, hooks.stop, on_pass)?;
+        let (map, st) = photon::build(fs, settings, c, hooks.stop, on_pass)?;
         caustic = Some(map);
         photon_stats = st;
     }

@@ -3,8 +3,9 @@
 //! analytic deviations, and bit-identical photon maps whatever the thread count.
 
 use gemfire::cancel::NEVER;
-use gemfire::trace::caustics::{build, PhotonMap, PhotonStats};
+use gemfire::trace::caustics::{PhotonMap, PhotonStats};
 use gemfire::trace::frame_scene::FrameScene;
+use gemfire::trace::photon::build;
 
 use crate::util::scene;
 

@@ -394,7 +394,7 @@ pub fn prism_wall(
         .tracer
         .caustics
         .ok_or_else(|| bad("caustics are off"))?;
-    let (map, _) = crate::trace::caustics::build(
+    let (map, _) = crate::trace::photon::build(
         &fs,
         &scene.spec.tracer,
         &c,

@@ -7,10 +7,10 @@
 //! (a convex stone's planes and exits), [`accel`] (closest hits and their shortcuts),
 //! [`fan`] (disk lights). The tracer: [`tracer`] (camera samples, the ray stacks),
 //! [`white`] (white rays and the split), [`mono`] (monochromatic rays), [`lanes`]
-//! (wavelength bundles), [`direct`] (direct light), [`sampler`], [`counters`]. The physics
-//! every path shares: [`interface`] (Fresnel, Snell, total internal reflection, absorption)
-//! and [`wavelengths`] (whether and where a split sends light). Caustics:
-//! [`caustics`].
+//! (wavelength bundles), [`direct`] (direct light), [`sampler`], [`counters`]. Caustics:
+//! [`photon`] (the photons' emission and tracing) and [`caustics`] (the method and the
+//! map). The physics every path shares: [`interface`] (Fresnel, Snell, total internal
+//! reflection, absorption) and [`wavelengths`] (whether and where a split sends light).
 
 pub mod accel;
 pub mod caustics;
@@ -23,6 +23,7 @@ pub mod hull;
 pub mod interface;
 pub mod lanes;
 pub mod mono;
+pub mod photon;
 pub mod sampler;
 pub mod tracer;
 pub mod wavelengths;
