@@ -348,15 +348,24 @@ impl Environment {
     /// guesses four lanes to a step, the edge tests per lane. The same texels as four calls.
     #[inline]
     pub fn index4(&self, d: [Vec4; 3]) -> [usize; 4] {
+        self.index4_of(d, 0b1111)
+    }
+
+    /// [`Environment::index4`] for the lanes of bitmask `lanes` only (the others are 0):
+    /// the guesses of all four, the edge tests only where a texel is wanted.
+    #[inline]
+    pub fn index4_of(&self, d: [Vec4; 3], lanes: u32) -> [usize; 4] {
         let g = self.guess4(d);
+        let at = |q: usize| {
+            if lanes & (1 << q) != 0 {
+                self.settle(&g, q)
+            } else {
+                0
+            }
+        };
         // Written out: through `array::from_fn` the four calls were not inlined (4 % of a
         // bundle-heavy frame's instructions once this module moved).
-        [
-            self.settle(&g, 0),
-            self.settle(&g, 1),
-            self.settle(&g, 2),
-            self.settle(&g, 3),
-        ]
+        [at(0), at(1), at(2), at(3)]
     }
 
     /// The row and column guesses of four directions.
@@ -774,6 +783,8 @@ mod tests {
                 [0, 1, 2, 3].map(|q| env.index(d[q])),
                 "{d:?}"
             );
+            let some = env.index4_of(lanes, 0b0101);
+            assert_eq!([some[0], some[2]], [env.index(d[0]), env.index(d[2])]);
         }
         // About 2e-5 (h + w) of the directions fall that close to an edge.
         assert!(near_edge < 400, "{near_edge}");

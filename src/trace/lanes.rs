@@ -498,18 +498,6 @@ impl Tracer<'_> {
         };
         let lane = |v: &[[f32; 4]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
         let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
-        // Into a lights-only scene, the lanes that surely miss every light see the sky: its
-        // texels found four lanes at a time (the lanes that do not leave look along the
-        // first leaving lane, so every lookup is of a real direction).
-        let (env, mut sky_texel) = (self.scene.environment.as_deref(), None);
-        if st.ends && leave != 0 {
-            if let Some(env) = env {
-                let q0 = leave.trailing_zeros() as usize;
-                let leaving = BVec4A::from_array(std::array::from_fn(|q| leave & (1 << q) != 0));
-                let pick = |v: Vec4| Vec4::select(leaving, v, Vec4::splat(v[q0]));
-                sky_texel = Some(env.index4([pick(tx), pick(ty), pick(tz)]));
-            }
-        }
         // Into a lights-only scene, the lanes the early outs show meet nothing, four at once.
         let missing = if st.ends && leave != 0 {
             self.scene
@@ -517,6 +505,19 @@ impl Tracer<'_> {
         } else {
             0
         };
+        // Those of them that leave see the sky: its texels guessed four lanes at a time and
+        // settled for those lanes only (the other lanes look along the first of them, so
+        // every guess is of a real direction).
+        let (env, mut sky_texel) = (self.scene.environment.as_deref(), None);
+        let sees = leave & missing;
+        if sees != 0 {
+            if let Some(env) = env {
+                let q0 = sees.trailing_zeros() as usize;
+                let seeing = BVec4A::from_array(std::array::from_fn(|q| sees & (1 << q) != 0));
+                let pick = |v: Vec4| Vec4::select(seeing, v, Vec4::splat(v[q0]));
+                sky_texel = Some(env.index4_of([pick(tx), pick(ty), pick(tz)], sees));
+            }
+        }
         // Lanes that leave first (their ids and constants are read before any slot is
         // reused), then the kept ones compacted in order.
         let mut m = leave;
