@@ -321,3 +321,104 @@ fn bad_environments_exit_2_naming_the_field() {
     let (code, err) = check(d, &with(r#"File(path: "ok.exr", rotation_deg: 45)"#, ""));
     assert_eq!(code, 0, "{err}");
 }
+
+/// Writes the largest map allowed, 16384 × 8192, of one half-float colour, ZIP-compressed
+/// in blocks of 16 lines: under a megabyte of file for 1.3e8 texels.
+fn largest_map(path: &Path) {
+    use exr::prelude::*;
+    let c = (
+        f16::from_f32(0.5),
+        f16::from_f32(0.25),
+        f16::from_f32(0.125),
+    );
+    let channels = SpecificChannels::rgb(move |_p: Vec2<usize>| c);
+    let layer = Layer::new(
+        (16384, 8192),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        channels,
+    );
+    Image::from_layer(layer).write().to_file(path).unwrap();
+}
+
+#[test]
+fn the_largest_map_stops_within_a_second_of_a_signal_and_is_held_once() {
+    let d = tempdir();
+    let map = d.path().join("big.exr");
+    largest_map(&map);
+    let file = d.path().join("env.ron");
+    std::fs::write(
+        &file,
+        r#"(name: "env", output: (resolution: (8, 8)), tracer: (spp: 1),
+            camera: (position: (0.0, 0.0, 3.0)),
+            environment: File(path: "big.exr"))"#,
+    )
+    .unwrap();
+    let out = d.path().join("out");
+    for (command, signal, code) in [("render", "-TERM", 143), ("check", "-INT", 130)] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gemfire"))
+            .args([command, file.to_str().unwrap()])
+            .args(
+                ["--out", out.to_str().unwrap()]
+                    .iter()
+                    .take(if command == "render" { 2 } else { 0 }),
+            )
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Into the decode (3 s of it on the project's machine; a signal used to wait for
+        // the end of the decode, up to 7 s on a loaded machine).
+        std::thread::sleep(std::time::Duration::from_millis(400));
+        assert!(child.try_wait().unwrap().is_none(), "still loading");
+        let t = std::time::Instant::now();
+        Command::new("kill")
+            .args([signal, &child.id().to_string()])
+            .status()
+            .unwrap();
+        let status = child.wait().unwrap();
+        let waited = t.elapsed();
+        assert_eq!(status.code(), Some(code), "{signal}");
+        assert!(
+            waited < std::time::Duration::from_millis(1500),
+            "{signal}: stopped {waited:?} after the signal"
+        );
+    }
+    the_largest_map_is_held_once(&d);
+}
+
+/// The largest map is held once (checked in the test above, after the signals: one map and
+/// one process of 2 GB at a time).
+fn the_largest_map_is_held_once(d: &tempfile::TempDir) {
+    // 16384 × 8192 texels of 12 bytes are 1.6 GB and the column CDF (f32) 0.5 GB: a check
+    // of such a map peaked at 3.7 GB when the texels were copied once more; it must now
+    // stay near the one copy. The kernel's high-water mark of the process is read until it
+    // exits.
+    let file = d.path().join("env.ron");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args(["check", file.to_str().unwrap()])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let status_path = format!("/proc/{}/status", child.id());
+    let mut peak_kb = 0u64;
+    while child.try_wait().unwrap().is_none() {
+        if let Ok(s) = std::fs::read_to_string(&status_path) {
+            if let Some(v) = s
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+            {
+                peak_kb = peak_kb.max(v);
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(peak_kb > 0, "the high-water mark was read");
+    assert!(
+        peak_kb < 2_600_000,
+        "peak {:.2} GB for one copy of 2.1 GB",
+        peak_kb as f64 / 1e6
+    );
+}

@@ -80,6 +80,9 @@ pub enum EnvironmentError {
     /// A built-in name that does not exist.
     #[error("{0:?} is not a built-in environment; the built-ins are {BUILTIN_NAMES:?}")]
     UnknownBuiltin(String),
+    /// A signal (its number) stopped the loading.
+    #[error("interrupted by signal {0} while loading")]
+    Interrupted(usize),
 }
 
 /// The three basis spectra and, per grid sample, their XYZ weights.
@@ -236,6 +239,23 @@ impl Environment {
         strength: f32,
         rotation_deg: f32,
     ) -> Result<Environment, EnvironmentError> {
+        if texels.len() != width * height {
+            return Err(EnvironmentError::Size(width, height));
+        }
+        Environment::from_texels(width, height, texels.to_vec(), strength, rotation_deg)
+    }
+
+    /// [`Environment::new`] that takes the texels and scales them in place, so a map of
+    /// the largest size is held once (1.5 GiB), not twice. It polls the stop flag
+    /// ([`crate::signals::raised`]) once per row of each pass, so a signal ends it within
+    /// milliseconds with [`EnvironmentError::Interrupted`].
+    pub fn from_texels(
+        width: usize,
+        height: usize,
+        mut texels: Vec<Vec3>,
+        strength: f32,
+        rotation_deg: f32,
+    ) -> Result<Environment, EnvironmentError> {
         if width == 0
             || height == 0
             || width > MAX_ENVIRONMENT_WIDTH
@@ -244,26 +264,33 @@ impl Environment {
         {
             return Err(EnvironmentError::Size(width, height));
         }
-        let mut out = Vec::with_capacity(texels.len());
-        for (k, t) in texels.iter().enumerate() {
-            let (x, y) = (k % width, k / width);
-            if !t.is_finite() {
-                return Err(EnvironmentError::NotFinite(x, y));
+        let stopped = || match crate::signals::raised() {
+            0 => Ok(()),
+            sig => Err(EnvironmentError::Interrupted(sig)),
+        };
+        for (y, row) in texels.chunks_mut(width).enumerate() {
+            stopped()?;
+            for (x, t) in row.iter_mut().enumerate() {
+                if !t.is_finite() {
+                    return Err(EnvironmentError::NotFinite(x, y));
+                }
+                let v = t.max(Vec3::ZERO) * strength;
+                if !v.is_finite() || v.max_element() > MAX_RADIANCE {
+                    return Err(EnvironmentError::TooBright(
+                        x,
+                        y,
+                        t.max_element() * strength,
+                    ));
+                }
+                *t = v;
             }
-            let v = t.max(Vec3::ZERO) * strength;
-            if !v.is_finite() || v.max_element() > MAX_RADIANCE {
-                return Err(EnvironmentError::TooBright(
-                    x,
-                    y,
-                    t.max_element() * strength,
-                ));
-            }
-            out.push(v);
         }
+        let out = texels;
         // Sampling weights in f64: a 16384 × 8192 map sums 1.3e8 terms.
         let mut row_w = vec![0.0f64; height];
         let mut col_cdf = vec![0.0f32; width * height];
         for (j, rw) in row_w.iter_mut().enumerate() {
+            stopped()?;
             let row = &out[j * width..(j + 1) * width];
             let sum: f64 = row.iter().map(|t| LUMA.dot(*t) as f64).sum();
             let mut acc = 0.0f64;
@@ -518,7 +545,10 @@ fn row_solid_angle(j: usize, width: usize, height: usize) -> f64 {
 pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<Vec3>), EnvironmentError> {
     use exr::prelude::*;
     let file = open_regular(path, MAX_ENVIRONMENT_BYTES, "environment map")?;
-    let mut reader = BufReader::new(file);
+    // The decoder reads the file a chunk at a time as it decodes, so a read that fails
+    // once a signal is raised ends the decode within a chunk: the loading stops in
+    // milliseconds, not after the seconds a map of the largest size takes.
+    let mut reader = BufReader::new(StopRead(file));
     let exr_err = |e: exr::error::Error| EnvironmentError::Exr(e.to_string());
     let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false).map_err(exr_err)?;
     for h in &meta.headers {
@@ -540,14 +570,23 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<Vec3>), EnvironmentErr
             .required("R")
             .required("G")
             .required("B")
+            // The texels are reserved, not written, up front: zeroing 1.6 GB before the
+            // first chunk would take a second no signal can cut short. Texels arrive in
+            // file order, for a scan-line file top to bottom, and are appended; one that
+            // comes out of order (tiles, a bottom-up file) fills the gap first.
             .collect_pixels(
-                |size: Vec2<usize>, _| (size.0, size.1, vec![Vec3::ZERO; size.0 * size.1]),
+                |size: Vec2<usize>, _| (size.0, size.1, Vec::with_capacity(size.0 * size.1)),
                 |img: &mut (usize, usize, Vec<Vec3>),
                  p: Vec2<usize>,
                  (r, g, b): (f32, f32, f32)| {
-                    let w = img.0;
-                    if let Some(t) = img.2.get_mut(p.1 * w + p.0) {
-                        *t = Vec3::new(r, g, b);
+                    let (w, h, texels) = img;
+                    let k = p.1 * *w + p.0;
+                    let t = Vec3::new(r, g, b);
+                    if k < texels.len() {
+                        texels[k] = t;
+                    } else if k < *w * *h {
+                        texels.resize(k, Vec3::ZERO);
+                        texels.push(t);
                     }
                 },
             )
@@ -557,12 +596,36 @@ pub fn read_exr(path: &Path) -> Result<(usize, usize, Vec<Vec3>), EnvironmentErr
             .from_buffered(reader)
     }))
     .map_err(|_| EnvironmentError::Exr("the decoder failed".into()))?
-    .map_err(exr_err)?;
-    let (w, h, texels) = decoded.layer_data.channel_data.pixels;
+    .map_err(|e| match crate::signals::raised() {
+        0 => exr_err(e),
+        sig => EnvironmentError::Interrupted(sig),
+    })?;
+    let (w, h, mut texels) = decoded.layer_data.channel_data.pixels;
     if w == 0 || h == 0 || w > MAX_ENVIRONMENT_WIDTH || h > MAX_ENVIRONMENT_HEIGHT {
         return Err(EnvironmentError::Size(w, h));
     }
+    texels.resize(w * h, Vec3::ZERO);
     Ok((w, h, texels))
+}
+
+/// A reader that fails once the process's stop flag is raised.
+struct StopRead<R>(R);
+
+impl<R: std::io::Read> std::io::Read for StopRead<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        match crate::signals::raised() {
+            0 => self.0.read(buf),
+            sig => Err(std::io::Error::other(format!(
+                "interrupted by signal {sig}"
+            ))),
+        }
+    }
+}
+
+impl<R: std::io::Seek> std::io::Seek for StopRead<R> {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.seek(pos)
+    }
 }
 
 /// A built-in map by name.

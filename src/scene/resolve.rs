@@ -643,7 +643,7 @@ fn check_environment(
         }
     };
     let (w, h, texels) = map;
-    Environment::new(w, h, &texels, *strength, *rotation_deg)
+    Environment::from_texels(w, h, texels, *strength, *rotation_deg)
         .map(|e| Some(Arc::new(e)))
         .map_err(|e| c.err(field, e.to_string()))
 }
