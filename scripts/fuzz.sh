@@ -55,6 +55,14 @@ AFL_NO_AFFINITY=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 \
     cargo afl fuzz -V "$seconds" -t 1000 -i "$seeds" -o "$out" \
     "$CARGO_TARGET_DIR/release/$target" > "$out/afl.log" 2>&1 || true
 
+# The targets' scratch files (fuzz/src/lib.rs), of processes that are gone.
+for f in /dev/shm/gemfire-fuzz-* "${TMPDIR:-/tmp}"/gemfire-fuzz-*; do
+    [ -e "$f" ] || continue
+    pid=${f##*/gemfire-fuzz-}
+    pid=${pid%%-*}
+    [ -d "/proc/$pid" ] || rm -rf "$f"
+done
+
 stats=$out/default/fuzzer_stats
 if [ ! -f "$stats" ]; then
     echo "fuzz.sh: afl-fuzz did not run; its log:" >&2
