@@ -108,11 +108,7 @@ impl Range {
 }
 
 /// Lengths and radii of every built-in shape, in scene units.
-pub const LENGTH: Range = closed(
-    crate::limits::MIN_LENGTH,
-    crate::limits::MAX_COORDINATE,
-    "",
-);
+pub const LENGTH: Range = closed(crate::limits::MIN_LENGTH, crate::limits::MAX_COORDINATE, "");
 /// `Prism` `apex_deg`.
 pub const PRISM_APEX: Range = open(0.0, 180.0, "°");
 /// `Brilliant` `table`, and every cut's.

@@ -11,8 +11,8 @@ fn main() {
         }
         let _ = gemfire::output::report::sequence_of(&path);
         let _ = gemfire::output::movie::stored_fps(&path);
-        if let Ok((w, h, texels)) = gemfire::trace::environment::read_exr(&path) {
-            let _ = gemfire::trace::environment::Environment::from_texels(w, h, texels, 1.0, 0.0);
+        if let Ok((w, h, texels)) = gemfire::scene::environment::read_exr(&path) {
+            let _ = gemfire::scene::environment::Environment::from_texels(w, h, texels, 1.0, 0.0);
         }
     });
 }
