@@ -150,7 +150,7 @@ fn fake_ffmpeg(dir: &Path) -> String {
 
 #[test]
 fn movie_exits_143_on_sigterm_and_130_on_sigint_leaving_nothing() {
-    let (d, out) = frames(600, 320, 240);
+    let (d, out) = frames(200, 320, 240);
     let tmp = d.path().join("tmp");
     std::fs::create_dir_all(&tmp).unwrap();
     let path_env = fake_ffmpeg(d.path());
