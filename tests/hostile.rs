@@ -289,3 +289,48 @@ fn threads_are_bounded() {
         assert_eq!(code, 2, "--threads {t}: {err}");
     }
 }
+
+#[test]
+fn an_exr_header_declaring_a_huge_frame_is_refused_at_once() {
+    // Found by the fuzzer (scripts/fuzz.sh exr): a 3.5 kB frame whose header declares
+    // 503316466 × 12 pixels. Reading it used to abort on a 193 GB allocation.
+    let d = tempdir();
+    let frames = d.path().join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let bad = frames.join("x.0000.exr");
+    std::fs::copy(corpus_dir().join("exr-huge-header.exr"), &bad).unwrap();
+    let bad_s = bad.to_str().unwrap();
+    let dir_s = frames.to_str().unwrap();
+    let png = d.path().join("p.png");
+    let png = png.to_str().unwrap();
+    for args in [
+        vec!["preview", bad_s, "-o", png],
+        vec!["heatmap", bad_s, "-o", png],
+        vec!["measure", "peaks", bad_s],
+        vec!["sheet", dir_s, "-o", png],
+        vec!["movie", dir_s, "-o", png],
+    ] {
+        let t0 = Instant::now();
+        let (code, err) = run_in(d.path(), &args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains("x.0000.exr") && !err.contains("memory allocation"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(2),
+            "{args:?}: {:?}",
+            t0.elapsed()
+        );
+    }
+    // As an environment map it is refused by its size too.
+    std::fs::copy(&bad, d.path().join("env.exr")).unwrap();
+    std::fs::write(
+        d.path().join("env.ron"),
+        r#"(name: "e", camera: (position: (0.0, 0.0, 3.0)), environment: File(path: "env.exr"))"#,
+    )
+    .unwrap();
+    let (code, err) = run_in(d.path(), &["check", "env.ron"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("environment.path"), "{err}");
+}

@@ -31,7 +31,25 @@ pub enum ReadError {
     /// Not a valid EXR file (or truncated).
     #[error("not a readable EXR frame: {0}")]
     Exr(#[from] exr::error::Error),
+    /// A header that declares more than a frame may hold.
+    #[error(
+        "not a frame gemfire reads: {width}x{height} pixels of {channels} channels (at most \
+         {} a side, {} pixels and {MAX_FRAME_CHANNELS} channels)",
+        crate::limits::MAX_SIDE,
+        crate::limits::MAX_PIXELS
+    )]
+    Size {
+        /// Declared width.
+        width: u64,
+        /// Declared height.
+        height: u64,
+        /// Declared channels.
+        channels: usize,
+    },
 }
+
+/// The most channels a frame read back may have (gemfire writes eight).
+pub const MAX_FRAME_CHANNELS: usize = 64;
 
 /// A rendered frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -146,8 +164,35 @@ impl Film {
     /// A, Z, `id` and the cost channels, under their current names or the older `splits`
     /// and `rays`; absent cost channels are left empty). Only a regular file under
     /// [`MAX_EXR_BYTES`] is opened.
+    ///
+    /// The header is read and checked before any pixel is decoded: a frame larger than
+    /// [`MAX_SIDE`](crate::limits::MAX_SIDE) a side or [`MAX_PIXELS`](crate::limits::MAX_PIXELS)
+    /// in all, or with more than [`MAX_FRAME_CHANNELS`] channels, is refused, so a hostile
+    /// header cannot make the decoder allocate for an image that is not there (the fuzzer
+    /// found a 30-byte change that asked for 193 GB).
     pub fn read_exr(path: &Path) -> std::result::Result<Film, ReadError> {
+        use crate::limits::{MAX_PIXELS, MAX_SIDE};
+        use std::io::Seek;
         let file = open_regular(path, MAX_EXR_BYTES, "EXR frame")?;
+        let mut reader = BufReader::new(file);
+        let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false)?;
+        for h in &meta.headers {
+            let (w, ht) = (h.layer_size.0 as u64, h.layer_size.1 as u64);
+            if w == 0
+                || ht == 0
+                || w > MAX_SIDE as u64
+                || ht > MAX_SIDE as u64
+                || w * ht > MAX_PIXELS
+                || h.channels.list.len() > MAX_FRAME_CHANNELS
+            {
+                return Err(ReadError::Size {
+                    width: w,
+                    height: ht,
+                    channels: h.channels.list.len(),
+                });
+            }
+        }
+        reader.rewind().map_err(InputError::from)?;
         let image = read()
             .no_deep_data()
             .largest_resolution_level()
@@ -155,7 +200,7 @@ impl Film {
             .first_valid_layer()
             .all_attributes()
             .non_parallel()
-            .from_buffered(BufReader::new(file))?;
+            .from_buffered(reader)?;
         let layer = image.layer_data;
         let provenance = provenance_of(&layer.attributes);
         let (w, h) = (layer.size.0 as u32, layer.size.1 as u32);
