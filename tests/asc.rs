@@ -426,13 +426,7 @@ fn sigterm_stops_the_build_of_a_large_design_within_a_second() {
     // Well into the build (about 2.4 s of it on the project's machine).
     std::thread::sleep(std::time::Duration::from_millis(300));
     assert!(child.try_wait().unwrap().is_none(), "still building");
-    let t = std::time::Instant::now();
-    std::process::Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let status = child.wait().unwrap();
-    let waited = t.elapsed();
+    let (status, waited) = crate::util::signal(&mut child, "-TERM");
     assert_eq!(status.code(), Some(143));
     assert!(
         waited < std::time::Duration::from_millis(1500),

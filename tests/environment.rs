@@ -371,13 +371,7 @@ fn the_largest_map_stops_within_a_second_of_a_signal_and_is_held_once() {
         // the end of the decode, up to 7 s on a loaded machine).
         std::thread::sleep(std::time::Duration::from_millis(400));
         assert!(child.try_wait().unwrap().is_none(), "still loading");
-        let t = std::time::Instant::now();
-        Command::new("kill")
-            .args([signal, &child.id().to_string()])
-            .status()
-            .unwrap();
-        let status = child.wait().unwrap();
-        let waited = t.elapsed();
+        let (status, waited) = crate::util::signal(&mut child, signal);
         assert_eq!(status.code(), Some(code), "{signal}");
         assert!(
             waited < std::time::Duration::from_millis(1500),

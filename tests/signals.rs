@@ -69,13 +69,7 @@ fn signal_and_wait(mut child: Child, signal: &str, code: i32, ready: impl Fn() -
         assert!(t.elapsed() < Duration::from_secs(60), "never got ready");
         std::thread::sleep(Duration::from_millis(10));
     }
-    let t = Instant::now();
-    Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    let status = child.wait().unwrap();
-    let waited = t.elapsed();
+    let (status, waited) = crate::util::signal(&mut child, signal);
     assert_eq!(status.code(), Some(code), "{signal}");
     assert!(
         waited < Duration::from_millis(1500),

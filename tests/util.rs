@@ -73,3 +73,18 @@ pub fn xy_of_rgb(p: [f32; 4]) -> (f32, f32, f32) {
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
+
+/// Sends `signal` (`-TERM`, `-INT`) to `child` with `kill` and waits for it: its exit
+/// status and how long it took to stop after the signal.
+pub fn signal(
+    child: &mut std::process::Child,
+    signal: &str,
+) -> (std::process::ExitStatus, std::time::Duration) {
+    let t = std::time::Instant::now();
+    Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    (status, t.elapsed())
+}
