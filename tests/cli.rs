@@ -5,16 +5,7 @@
 
 use std::path::Path;
 
-use crate::util::{gemfire, tempdir};
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = gemfire(args);
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use crate::util::{run, tempdir};
 
 const SEQ: &str = r#"(name: "c", output: (resolution: (8, 8)), tracer: (spp: 1),
     camera: (position: (0.0, 0.0, 3.0)),

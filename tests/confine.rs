@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::util::{gemfire, tempdir};
+use crate::util::{run, tempdir};
 
 const DESIGN: &str = "GemCad 5.0\ng 4 0.0\na 90 1 0 1 2 3\na 0 1 0\na -0 1 0\n";
 
@@ -19,15 +19,6 @@ fn sequence(dir: &Path, path: &str, input: &str) -> String {
     )
     .unwrap();
     f.to_str().unwrap().to_string()
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = gemfire(args);
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 #[test]
@@ -90,4 +81,24 @@ fn the_confine_setting_round_trips_through_check() {
     let f = sequence(d.path(), "x.asc", "");
     let (_, text, _) = run(&["check", &f]);
     assert!(!text.contains("confine"), "{text}");
+}
+
+/// A bad `input` is refused naming where it stands: a value that is not a boolean, and a
+/// field the section does not have.
+#[test]
+fn a_bad_input_section_is_refused_with_its_place() {
+    let d = tempdir();
+    for (input, what) in [
+        ("input: (confine: 3),", "boolean"),
+        ("input: (confine: true, jail: true),", "jail"),
+    ] {
+        let f = sequence(d.path(), "x.asc", input);
+        let (code, _, err) = run(&["check", &f]);
+        assert_eq!(code, 2, "{input}: {err}");
+        assert!(
+            err.contains(&format!("{f}:1:")),
+            "{input}: file, line, column: {err}"
+        );
+        assert!(err.contains(what), "{input}: {err}");
+    }
 }

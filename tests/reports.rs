@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::util::{gemfire, tempdir};
+use crate::util::{gemfire, run, tempdir};
 
 fn seq(name: &str) -> String {
     format!(
@@ -34,15 +34,6 @@ fn two_sequences() -> (tempfile::TempDir, String) {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     (dir, out.to_str().unwrap().to_string())
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = gemfire(args);
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -28,6 +28,16 @@ pub fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name}"))
 }
 
+/// Runs the gemfire binary: its exit code (−1 if a signal ended it), stdout and stderr.
+pub fn run(args: &[&str]) -> (i32, String, String) {
+    let o = gemfire(args);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// Runs the gemfire binary with `args`.
 pub fn gemfire(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gemfire"))
