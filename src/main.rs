@@ -402,8 +402,9 @@ fn select(args: &RenderArgs, count: u32) -> Result<Vec<u32>, String> {
     })
 }
 
-/// Applies the command-line overrides of `args` to a sequence.
-fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
+/// Applies the command-line overrides of `args` to a sequence, and the lane width of
+/// `GEMFIRE_SIMD`, or says why that width cannot be had.
+fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) -> Result<(), String> {
     if let Some(v) = args.spp {
         spec.tracer.spp = v;
     }
@@ -428,6 +429,9 @@ fn apply_overrides(spec: &mut SequenceSpec, args: &RenderArgs) {
     if args.confine {
         spec.input.confine = true;
     }
+    // The lane width, from the environment (not a setting: every width gives the same bytes).
+    spec.tracer.lanes = LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref())?;
+    Ok(())
 }
 
 fn render(args: RenderArgs) -> ExitCode {
@@ -436,11 +440,9 @@ fn render(args: RenderArgs) -> ExitCode {
         Ok(v) => v,
         Err(e) => return fail(2, e),
     };
-    apply_overrides(&mut spec, &args);
-    spec.tracer.lanes = match LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref()) {
-        Ok(w) => w,
-        Err(e) => return fail(2, e),
-    };
+    if let Err(e) = apply_overrides(&mut spec, &args) {
+        return fail(2, e);
+    }
     // The whole sequence (after the overrides) is checked before the frame selection, so
     // a selection is only ever measured against a valid frame count.
     let mut scene = match resolve(spec, &file, &base) {
@@ -496,11 +498,9 @@ fn profile(p: ProfileArgs) -> ExitCode {
         Ok(v) => v,
         Err(e) => return fail(2, e),
     };
-    apply_overrides(&mut spec, &args);
-    spec.tracer.lanes = match LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref()) {
-        Ok(w) => w,
-        Err(e) => return fail(2, e),
-    };
+    if let Err(e) = apply_overrides(&mut spec, &args) {
+        return fail(2, e);
+    }
     let mut constant = spec.clone();
     spec.tracer.dispersion = true;
     constant.tracer.dispersion = false;

@@ -4,7 +4,6 @@
 use glam::{BVec4A, Vec3, Vec4};
 
 use crate::scene::sequence::LaneWidth;
-use crate::spectral::optics::reflect;
 use crate::spectral::spectrum::Smooth;
 use crate::trace::frame_scene::Surface;
 use crate::trace::hull::{direction_bin, Guesses, Hull};
@@ -357,13 +356,6 @@ impl Tracer<'_> {
         let entering = r.d.dot(normal) < 0.0;
         let ns = if entering { normal } else { -normal };
         let media = Media::at(st.inside, true, entering);
-        let refl = Bounce {
-            inside: media.reflected,
-            p,
-            ns,
-            d: reflect(r.d, ns),
-            depth: r.depth,
-        };
         let mut weight = r.throughput;
         if !entering {
             if let Some(a) = st.absorption {
@@ -371,6 +363,13 @@ impl Tracer<'_> {
             }
         }
         let ev = interface(r.d, ns, relative_index(ior, entering), weight);
+        let refl = Bounce {
+            inside: media.reflected,
+            p,
+            ns,
+            d: ev.reflected,
+            depth: r.depth,
+        };
         // The children, reflection first as `mono_ray` queues them.
         let mut children = [(refl, ev.reflected_weight), (refl, 0.0)];
         let count = match ev.refracted {
