@@ -17,8 +17,8 @@
 //! - [`output`]: film and EXR, statistics, previews, sheets, heat maps, progress lines;
 //! - on the ground floor, below all of these: [`input`] (safe reading of user files),
 //!   [`frames`] (frame lists and farm shards), [`limits`] (the bounds on every number that
-//!   sizes work), [`cancel`] (the stop flag), [`errors`] (how messages quote values) and
-//!   [`once`];
+//!   sizes work), [`cancel`] (the stop flag), [`errors`] (how messages quote values),
+//!   [`wide`] (lane vectors of any width and the instruction set they run on) and [`once`];
 //! - at the top, the run itself: [`render`] (the frame loop).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -36,3 +36,4 @@ pub mod shapes;
 pub mod signals;
 pub mod spectral;
 pub mod trace;
+pub mod wide;

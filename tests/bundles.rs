@@ -511,11 +511,12 @@ fn grey_white_rays_match_spectral_ones() {
     });
 }
 
-/// `GEMFIRE_SIMD` picks the lane width: `scalar` and `sse` render the same bytes, an unknown
-/// name or a width this build lacks exits 2 naming the widths there are, and `profile` says
-/// which width it used.
+/// `GEMFIRE_SIMD` picks the lane width: every width the CPU has renders the same bytes,
+/// `auto` is the widest, a width the CPU lacks or an unknown name exits 2 naming the widths
+/// there are, and `profile` says which width it used.
 #[test]
 fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
+    use gemfire::scene::sequence::LaneWidth;
     let dir = util::tempdir();
     let seq = dir.path().join("b.ron");
     std::fs::write(&seq, BRILLIANT).unwrap();
@@ -527,8 +528,13 @@ fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
             .output()
             .unwrap()
     };
+    let has = |w: LaneWidth| w.level().lanes() > 4;
+    let (avx2, avx512) = (has(LaneWidth::Avx2), has(LaneWidth::Avx512));
+    let mut widths = vec!["scalar", "sse", "auto"];
+    widths.extend(avx2.then_some("avx2"));
+    widths.extend(avx512.then_some("avx512"));
     let mut frames = Vec::new();
-    for simd in ["scalar", "sse", "auto"] {
+    for simd in &widths {
         let out = dir.path().join(simd);
         let r = run(simd, out.to_str().unwrap());
         assert!(
@@ -538,19 +544,37 @@ fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
         );
         frames.push(std::fs::read(out.join("b.0000.exr")).unwrap());
     }
-    assert_eq!(frames[0], frames[1], "scalar against sse");
-    assert_eq!(frames[1], frames[2], "sse against auto");
-    for simd in ["avx512", "avx2", "wide"] {
+    for (simd, frame) in widths.iter().zip(&frames) {
+        assert!(frame == &frames[0], "{simd} against scalar");
+    }
+    let mut refused = vec!["wide", "avx"];
+    refused.extend((!avx2).then_some("avx2"));
+    refused.extend((!avx512).then_some("avx512"));
+    for simd in refused {
         let out = dir.path().join(simd);
         let r = run(simd, out.to_str().unwrap());
         let err = String::from_utf8_lossy(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{simd}: {err}");
         assert!(
-            err.contains("GEMFIRE_SIMD") && err.contains("scalar"),
+            err.contains("GEMFIRE_SIMD") && err.contains("this CPU steps scalar, sse"),
             "{err}"
         );
         assert!(!out.exists(), "{simd} wrote {out:?}");
     }
+    let widest = if avx512 {
+        "lanes: 16 to a bundle step (GEMFIRE_SIMD=avx512)"
+    } else if avx2 {
+        "lanes: 8 to a bundle step (GEMFIRE_SIMD=avx2)"
+    } else {
+        "lanes: 4 to a bundle step (GEMFIRE_SIMD=sse)"
+    };
+    let r = std::process::Command::new(env!("CARGO_BIN_EXE_gemfire"))
+        .args(["profile", seq_s, "--spp", "1"])
+        .env("GEMFIRE_SIMD", "auto")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(text.contains(widest), "{text}");
     let r = std::process::Command::new(env!("CARGO_BIN_EXE_gemfire"))
         .args(["profile", seq_s, "--spp", "1"])
         .env("GEMFIRE_SIMD", "scalar")

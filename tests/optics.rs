@@ -1,11 +1,11 @@
 //! Fresnel against tests/data/oracle_fresnel.csv and prism deviation against
 //! tests/data/oracle_prism_min_deviation.csv (both float64, independent scripts).
 
-use glam::{Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
 
 use gemfire::spectral::dispersion::preset;
 use gemfire::spectral::optics::{
-    critical_angle, fresnel_dielectric, fresnel_dielectric4, reflect, refract,
+    critical_angle, fresnel_dielectric, fresnel_dielectric_w, reflect, refract,
 };
 
 use crate::util::{close, col, oracle};
@@ -137,21 +137,22 @@ fn a_diamond_prism_under_48_degrees_transmits_and_at_60_reflects_totally() {
     }
 }
 
-/// The four-lane Fresnel reflectance the bundles use gives each lane the scalar function's
-/// bits, across incidence (including grazing and past the clamp) and relative indices both
-/// sides of 1 (including total internal reflection).
+/// The lane Fresnel reflectance the bundles use gives each lane the scalar function's bits,
+/// at 4 and 16 lanes, across incidence (including grazing and past the clamp) and relative
+/// indices both sides of 1 (including total internal reflection).
 #[test]
-fn four_lane_fresnel_is_the_scalar_one_bit_for_bit() {
+fn lane_fresnel_is_the_scalar_one_bit_for_bit() {
+    use gemfire::wide::F;
     for i in 0..2000 {
         let cos = -0.1 + 1.2 * i as f32 / 1999.0;
-        let etas = Vec4::new(0.4, 0.7 + cos * 0.01, 1.0 / 2.42, 2.42);
-        let f = fresnel_dielectric4(Vec4::splat(cos), etas).to_array();
-        for (k, eta) in etas.to_array().into_iter().enumerate() {
-            assert_eq!(
-                f[k].to_bits(),
-                fresnel_dielectric(cos, eta).to_bits(),
-                "cos {cos}, eta {eta}"
-            );
+        let etas = [0.4, 0.7 + cos * 0.01, 1.0 / 2.42, 2.42];
+        let four = fresnel_dielectric_w(F::<4>::splat(cos), F::from_array(etas)).to_array();
+        let sixteen =
+            fresnel_dielectric_w(F::<16>::splat(cos), F::from_fn(|q| etas[q % 4])).to_array();
+        for (k, eta) in etas.into_iter().enumerate() {
+            let one = fresnel_dielectric(cos, eta).to_bits();
+            assert_eq!(four[k].to_bits(), one, "cos {cos}, eta {eta}");
+            assert_eq!(sixteen[k + 12].to_bits(), one, "cos {cos}, eta {eta}");
         }
     }
 }

@@ -44,6 +44,8 @@ use std::sync::OnceLock;
 
 use glam::{Mat3, Vec3, Vec3A, Vec4};
 
+use crate::wide::F;
+
 use crate::input::{open_regular, InputError, MAX_ENVIRONMENT_BYTES};
 use crate::limits::{MAX_ENVIRONMENT_HEIGHT, MAX_ENVIRONMENT_WIDTH, MAX_RADIANCE};
 use crate::spectral::colour::{smooth_weights, XYZ_TO_LINEAR_SRGB};
@@ -393,6 +395,22 @@ impl Environment {
         // Written out: through `array::from_fn` the four calls were not inlined (4 % of a
         // bundle-heavy frame's instructions once this module moved).
         [at(0), at(1), at(2), at(3)]
+    }
+
+    /// [`Environment::index4_of`] of W directions (W a multiple of 4), four lanes at a
+    /// time: the same texels at every width.
+    #[inline(always)]
+    pub fn index_of<const W: usize>(&self, d: [F<W>; 3], lanes: u32) -> [usize; W] {
+        let mut out = [0; W];
+        for c in 0..W / 4 {
+            let m = (lanes >> (4 * c)) & 0b1111;
+            if m != 0 {
+                let v = |f: F<W>| Vec4::new(f[4 * c], f[4 * c + 1], f[4 * c + 2], f[4 * c + 3]);
+                let four = self.index4_of([v(d[0]), v(d[1]), v(d[2])], m);
+                out[4 * c..4 * c + 4].copy_from_slice(&four);
+            }
+        }
+        out
     }
 
     /// The row and column guesses of four directions.

@@ -151,36 +151,67 @@ pub enum WavelengthMode {
 pub enum LaneWidth {
     /// One lane at a time (`GEMFIRE_SIMD=scalar`): the reference.
     Scalar,
-    /// Four lanes to a step (`sse`; SSE2 on x86-64, NEON on aarch64): the default.
+    /// Four lanes to a step (`sse`; SSE2 on x86-64, NEON on aarch64): every machine has it.
     #[default]
     Sse,
+    /// Eight lanes to a step, compiled for AVX2 (`avx2`, x86-64-v3).
+    Avx2,
+    /// Sixteen lanes to a step, compiled for AVX-512 (`avx512`, x86-64-v4: F, VL, BW, DQ, CD).
+    Avx512,
 }
 
 impl LaneWidth {
-    /// The width named by `GEMFIRE_SIMD` (`auto`, or unset, is the widest this build has),
-    /// or why the name cannot be honoured on this machine and build.
+    /// The width named by `GEMFIRE_SIMD` (`auto`, or unset, is the widest this CPU has), or
+    /// why the name cannot be honoured on this machine.
     pub fn from_env(value: Option<&str>) -> Result<LaneWidth, String> {
-        let has = |f: &str| cpu_has(f);
+        let avx2 = crate::wide::Level::avx2().is_some();
+        let avx512 = crate::wide::Level::avx512().is_some();
         let widths = format!(
-            "this build steps scalar or sse (4 lanes); the CPU has {}",
-            ["sse2", "avx2", "avx512f"]
-                .iter()
-                .filter(|f| has(f))
-                .copied()
-                .collect::<Vec<_>>()
-                .join(", ")
+            "this CPU steps {}",
+            [
+                Some("scalar"),
+                Some("sse"),
+                avx2.then_some("avx2"),
+                avx512.then_some("avx512")
+            ]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>()
+            .join(", ")
         );
         match value.map(str::trim) {
-            None | Some("") | Some("auto") => Ok(LaneWidth::Sse),
+            None | Some("") | Some("auto") => Ok(LaneWidth::best()),
             Some("scalar") => Ok(LaneWidth::Scalar),
             Some("sse") => Ok(LaneWidth::Sse),
-            Some(w @ ("avx2" | "avx512")) => Err(format!(
-                "GEMFIRE_SIMD={w}: {} lanes are not built yet ({widths})",
-                if w == "avx2" { 8 } else { 16 }
-            )),
+            Some("avx2") if avx2 => Ok(LaneWidth::Avx2),
+            Some("avx512") if avx512 => Ok(LaneWidth::Avx512),
+            Some(w @ ("avx2" | "avx512")) => {
+                Err(format!("GEMFIRE_SIMD={w}: this CPU lacks {w} ({widths})"))
+            }
             Some(other) => Err(format!(
                 "GEMFIRE_SIMD={other:?} is not one of auto, scalar, sse, avx2, avx512 ({widths})"
             )),
+        }
+    }
+
+    /// What `auto` picks: the widest width this CPU has.
+    pub fn best() -> LaneWidth {
+        if crate::wide::Level::avx512().is_some() {
+            LaneWidth::Avx512
+        } else if crate::wide::Level::avx2().is_some() {
+            LaneWidth::Avx2
+        } else {
+            LaneWidth::Sse
+        }
+    }
+
+    /// The instruction set its steps run on (the baseline if the CPU lacks the width's).
+    pub fn level(self) -> crate::wide::Level {
+        use crate::wide::Level;
+        match self {
+            LaneWidth::Scalar | LaneWidth::Sse => Level::Base,
+            LaneWidth::Avx2 => Level::avx2().unwrap_or(Level::Base),
+            LaneWidth::Avx512 => Level::avx512().unwrap_or(Level::Base),
         }
     }
 
@@ -188,7 +219,7 @@ impl LaneWidth {
     pub fn lanes(self) -> u32 {
         match self {
             LaneWidth::Scalar => 1,
-            LaneWidth::Sse => 4,
+            w => w.level().lanes() as u32,
         }
     }
 
@@ -197,25 +228,9 @@ impl LaneWidth {
         match self {
             LaneWidth::Scalar => "scalar",
             LaneWidth::Sse => "sse",
+            LaneWidth::Avx2 => "avx2",
+            LaneWidth::Avx512 => "avx512",
         }
-    }
-}
-
-/// Whether the CPU reports feature `f` (x86-64 only; elsewhere none of these).
-fn cpu_has(f: &str) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        match f {
-            "sse2" => std::arch::is_x86_feature_detected!("sse2"),
-            "avx2" => std::arch::is_x86_feature_detected!("avx2"),
-            "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
-            _ => false,
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = f;
-        false
     }
 }
 

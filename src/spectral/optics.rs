@@ -3,7 +3,9 @@
 //! Conventions: `d` is the unit direction of travel, `n` the unit surface normal on the
 //! side the ray arrives from (`d · n < 0`), and `eta = n_incident / n_transmitted`.
 
-use glam::{Vec3, Vec4};
+use glam::Vec3;
+
+use crate::wide::F;
 
 /// Mirror reflection of `d` about the normal `n` (either orientation).
 #[inline]
@@ -42,17 +44,17 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
     0.5 * (rs * rs + rp * rp)
 }
 
-/// [`fresnel_dielectric`] of four (cos i, η) pairs at once, each lane with the scalar
+/// [`fresnel_dielectric`] of W (cos i, η) pairs at once, each lane with the scalar
 /// function's operations in its order (so the same bits, for any cos i that is not NaN).
-#[inline]
-pub fn fresnel_dielectric4(cos_i: Vec4, eta: Vec4) -> Vec4 {
-    let one = Vec4::ONE;
-    let c = cos_i.clamp(Vec4::ZERO, one);
+#[inline(always)]
+pub fn fresnel_dielectric_w<const W: usize>(cos_i: F<W>, eta: F<W>) -> F<W> {
+    let one = F::splat(1.0);
+    let c = cos_i.clamp(F::splat(0.0), one);
     let s2 = eta * eta * (one - c * c);
     let ct = (one - s2).sqrt();
     let rs = (eta * c - ct) / (eta * c + ct);
     let rp = (c - eta * ct) / (c + eta * ct);
-    Vec4::select(s2.cmpge(one), one, Vec4::splat(0.5) * (rs * rs + rp * rp))
+    F::select(s2.ge(one), one, F::splat(0.5) * (rs * rs + rp * rp))
 }
 
 /// The critical angle (radians) for light inside a medium of relative index `n_rel > 1`.

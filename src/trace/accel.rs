@@ -3,7 +3,7 @@
 //! just left, bounding spheres and fans of the lights, and a ray's entry into the frame's
 //! one convex stone from its planes.
 
-use glam::{BVec4A, Vec3, Vec3A, Vec4};
+use glam::{Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::ray::{Ray, RayHit};
@@ -13,6 +13,7 @@ use obvhs::triangle::Triangle;
 use crate::trace::fan::{Fan, FanHit};
 use crate::trace::frame_scene::{FrameScene, Prim, Surface};
 use crate::trace::hull::Entry;
+use crate::wide::{F, M};
 
 /// The one convex stone of a frame, for rays from outside: its bounding sphere (as
 /// [`surface_spheres`] makes them) and, per hull plane, its triangles (indices into
@@ -60,43 +61,45 @@ impl Without {
         (self.bounds.intersect_ray(&ray) != f32::INFINITY).then_some(ray)
     }
 
-    /// [`Without::may_meet`]'s early outs for four rays (x, y and z vectors): a bit per lane
+    /// [`Without::may_meet`]'s early outs for W rays (x, y and z vectors): a bit per lane
     /// that may meet something. Each lane's arithmetic is the scalar test's, operation for
     /// operation (the same spheres in the same order, `Ray::new`'s safe inverse and
     /// `Aabb::intersect_ray`'s slabs with the same minima and maxima), so the answers agree.
-    #[inline]
-    pub(crate) fn may_meet4(&self, [ox, oy, oz]: [Vec4; 3], [dx, dy, dz]: [Vec4; 3]) -> u32 {
+    #[inline(always)]
+    pub(crate) fn may_meet_w<const W: usize>(
+        &self,
+        [ox, oy, oz]: [F<W>; 3],
+        [dx, dy, dz]: [F<W>; 3],
+    ) -> u32 {
+        let s = F::<W>::splat;
+        let all = M::<W>::all().bits();
         let mut may = if self.spheres.is_empty() {
-            0b1111
+            all
         } else {
             let dd = dx * dx + dy * dy + dz * dz;
-            let mut any = BVec4A::splat(false);
+            let mut any = M::none();
             for [cx, cy, cz, r2] in &self.spheres {
                 for k in 0..4 {
-                    let (x, y, z) = (
-                        Vec4::splat(cx[k]) - ox,
-                        Vec4::splat(cy[k]) - oy,
-                        Vec4::splat(cz[k]) - oz,
-                    );
+                    let (x, y, z) = (s(cx[k]) - ox, s(cy[k]) - oy, s(cz[k]) - oz);
                     let b = x * dx + y * dy + z * dz;
                     let oc2 = x * x + y * y + z * z;
-                    let r2 = Vec4::splat(r2[k]);
-                    let inside = oc2.cmple(r2);
-                    let ahead = b.cmpgt(Vec4::ZERO) & passes_within(oc2, b, dd, r2);
-                    any |= inside | ahead;
+                    let r2 = s(r2[k]);
+                    let inside = oc2.le(r2);
+                    let ahead = b.gt(s(0.0)) & passes_within(oc2, b, dd, r2);
+                    any = any | inside | ahead;
                 }
             }
-            any.bitmask()
+            any.bits()
         };
         if may == 0 {
             return 0;
         }
         // Ray::new's safe inverse, then Aabb::intersect_ray.
-        let eps = Vec4::splat(f32::EPSILON);
-        let inv = |d: Vec4| Vec4::select(d.abs().cmple(eps), d.signum() / eps, Vec4::ONE / d);
-        let slab = |lo: f32, hi: f32, o: Vec4, inv: Vec4| {
-            let t1 = (Vec4::splat(lo) - o) * inv;
-            let t2 = (Vec4::splat(hi) - o) * inv;
+        let eps = s(f32::EPSILON);
+        let inv = |d: F<W>| F::select(d.abs().le(eps), d.signum() / eps, s(1.0) / d);
+        let slab = |lo: f32, hi: f32, o: F<W>, inv: F<W>| {
+            let t1 = (s(lo) - o) * inv;
+            let t2 = (s(hi) - o) * inv;
             (t1.min(t2), t1.max(t2))
         };
         let (lo, hi) = (self.bounds.min, self.bounds.max);
@@ -105,7 +108,7 @@ impl Without {
         let (nz, fz) = slab(lo.z, hi.z, oz, inv(dz));
         let near = nx.max(ny).max(nz);
         let far = fx.min(fy).min(fz);
-        may &= (far.cmpge(near) & far.cmpge(Vec4::ZERO)).bitmask();
+        may &= (far.ge(near) & far.ge(s(0.0))).bits();
         may
     }
 
@@ -266,8 +269,8 @@ pub(crate) const LINE_ROUNDING: f32 = 1e-5;
 /// with [`LINE_ROUNDING`] of `oc²` added to `r²`, so that it holds whenever the exact test
 /// does, however far off the origin.
 #[inline(always)]
-pub(crate) fn passes_within(oc2: Vec4, b: Vec4, dd: Vec4, r2: Vec4) -> BVec4A {
-    (oc2 * dd - b * b).cmple((r2 + Vec4::splat(LINE_ROUNDING) * oc2) * dd)
+pub(crate) fn passes_within<const W: usize>(oc2: F<W>, b: F<W>, dd: F<W>, r2: F<W>) -> M<W> {
+    (oc2 * dd - b * b).le((r2 + F::splat(LINE_ROUNDING) * oc2) * dd)
 }
 
 /// Whether the ray from `o` along `d` may meet any of the spheres.
@@ -285,8 +288,10 @@ pub(crate) fn may_meet(spheres: &[[Vec4; 4]], o: Vec3, d: Vec3) -> bool {
         // Inside a sphere, or ahead of the ray and passing within its radius (the squared
         // distance of the centre from the line is oc² − b²/|d|²).
         let inside = oc2.cmple(*r2);
-        let ahead = b.cmpgt(Vec4::ZERO) & passes_within(oc2, b, dd, *r2);
-        (inside | ahead).any()
+        let f = |v: Vec4| F::<4>::from_array(v.to_array());
+        let ahead =
+            b.cmpgt(Vec4::ZERO).bitmask() & passes_within(f(oc2), f(b), f(dd), f(*r2)).bits();
+        inside.any() || ahead != 0
     })
 }
 
@@ -406,17 +411,17 @@ impl FrameScene {
         }
     }
 
-    /// Which of four rays that have just refracted out of convex object `left` (origins and
+    /// Which of W rays that have just refracted out of convex object `left` (origins and
     /// directions as x, y and z vectors) surely meet nothing: a bit per lane, from the
     /// early outs of [`FrameScene::intersect_leaving`] (light spheres, then the box) without
     /// its traversal, each lane's answer theirs, operation for operation. A clear bit says
     /// only "maybe".
-    #[inline]
-    pub fn misses_all_leaving4(&self, left: u32, o: [Vec4; 3], d: [Vec4; 3]) -> u32 {
+    #[inline(always)]
+    pub fn misses_all_leaving<const W: usize>(&self, left: u32, o: [F<W>; 3], d: [F<W>; 3]) -> u32 {
         let Some(Some(w)) = self.without.get(left as usize) else {
             return 0;
         };
-        w.may_meet4(o, d) ^ 0b1111
+        w.may_meet_w(o, d) ^ M::<W>::all().bits()
     }
 
     /// Whether a ray that has just refracted out of convex object `left` ends at its next
@@ -486,7 +491,7 @@ mod tests {
                 };
                 let rays: [(Vec3, Vec3); 4] = std::array::from_fn(|k| ray(k as u32));
                 let v4 = |f: fn(Vec3) -> f32, at: fn(&(Vec3, Vec3)) -> Vec3| {
-                    Vec4::from_array(rays.map(|r| f(at(&r))))
+                    F::<4>::from_array(rays.map(|r| f(at(&r))))
                 };
                 let o = [
                     v4(|p| p.x, |r| r.0),
@@ -498,8 +503,8 @@ mod tests {
                     v4(|p| p.y, |r| r.1),
                     v4(|p| p.z, |r| r.1),
                 ];
-                let four = w.may_meet4(o, d);
-                assert_eq!(fs.misses_all_leaving4(stone, o, d), four ^ 0b1111);
+                let four = w.may_meet_w(o, d);
+                assert_eq!(fs.misses_all_leaving(stone, o, d), four ^ 0b1111);
                 for (k, (o, d)) in rays.iter().enumerate() {
                     let one = w.may_meet(*o, *d, f32::INFINITY).is_some();
                     assert_eq!(

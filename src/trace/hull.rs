@@ -9,6 +9,7 @@
 use glam::{Vec3, Vec4};
 
 use crate::scene::components::Transform;
+use crate::wide::F;
 
 /// The facet planes of a convex object in world space, four planes to a SIMD vector.
 ///
@@ -28,9 +29,8 @@ pub struct Hull {
     /// `nbr[nbr_start[j]..nbr_start[j + 1]]`. See [`Hull::exit_near`].
     pub(crate) nbr: Vec<u32>,
     pub(crate) nbr_start: Vec<u32>,
-    /// The plane of each entry of `nbr`, n_x, n_y, n_z and d each in all four lanes, for
-    /// [`Hull::leaves_by4`] (loads, not shuffles).
-    pub(crate) nbr_plane: Vec<[Vec4; 4]>,
+    /// The plane of each entry of `nbr`, (n_x, n_y, n_z, d), for [`Hull::leaves_by`].
+    pub(crate) nbr_plane: Vec<[f32; 4]>,
     /// The same neighbour planes four to a vector, (n_x, n_y, n_z, d) each, padded with
     /// planes no point comes near: `nbr4[nbr4_start[j]..nbr4_start[j + 1]]`.
     pub(crate) nbr4: Vec<[Vec4; 4]>,
@@ -83,7 +83,7 @@ impl Hull {
             .iter()
             .map(|&k| {
                 let (n, d) = h.by_index[k as usize];
-                [n.x, n.y, n.z, d].map(Vec4::splat)
+                [n.x, n.y, n.z, d]
             })
             .collect();
         h.nbr4_start.push(0);
@@ -174,38 +174,39 @@ impl Hull {
         self.by_index[j as usize].0
     }
 
-    /// The fast path of [`Hull::exit_near`] for four rays at once against one facet `j`:
-    /// a bit per lane that surely leaves through `j` (`j` faces the ray and the exit point
-    /// is behind every neighbouring plane by the margin), and the distances to `j`'s plane.
+    /// The fast path of [`Hull::exit_near`] for W rays at once against one facet `j`: a
+    /// bit per lane that surely leaves through `j` (`j` faces the ray and the exit point is
+    /// behind every neighbouring plane by the margin), and the distances to `j`'s plane.
     /// The arithmetic is `exit_near`'s, operation for operation, so an accepted lane gets
     /// the very distance `exit_near` would return; a lane not accepted needs `exit_near`.
-    pub fn leaves_by4(&self, o: [Vec4; 3], d: [Vec4; 3], j: u32) -> (u32, Vec4) {
+    #[inline(always)]
+    pub fn leaves_by<const W: usize>(&self, o: [F<W>; 3], d: [F<W>; 3], j: u32) -> (u32, F<W>) {
+        let s = F::<W>::splat;
         let (n, pd) = self.by_index[j as usize];
-        let den = Vec4::splat(n.x) * d[0] + Vec4::splat(n.y) * d[1] + Vec4::splat(n.z) * d[2];
-        let num = Vec4::splat(pd)
-            - (Vec4::splat(n.x) * o[0] + Vec4::splat(n.y) * o[1] + Vec4::splat(n.z) * o[2]);
+        let den = s(n.x) * d[0] + s(n.y) * d[1] + s(n.z) * d[2];
+        let num = s(pd) - (s(n.x) * o[0] + s(n.y) * o[1] + s(n.z) * o[2]);
         let t = num / den;
         let (px, py, pz) = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]);
         // The largest signed distance to a neighbouring plane, per lane (two running
         // maxima, so the chain of `max` is half as long).
         let range = self.nbr_start[j as usize] as usize..self.nbr_start[j as usize + 1] as usize;
-        let s = |[cx, cy, cz, cd]: &[Vec4; 4]| *cx * px + *cy * py + *cz * pz - *cd;
+        let dist = |&[cx, cy, cz, cd]: &[f32; 4]| s(cx) * px + s(cy) * py + s(cz) * pz - s(cd);
         // Even neighbours into one maximum, odd into the other.
-        let (mut even, mut odd) = (Vec4::splat(f32::MIN), Vec4::splat(f32::MIN));
+        let (mut even, mut odd) = (s(f32::MIN), s(f32::MIN));
         let mut pairs = self.nbr_plane[range].chunks_exact(2);
         for pair in &mut pairs {
-            even = even.max(s(&pair[0]));
-            odd = odd.max(s(&pair[1]));
+            even = even.max(dist(&pair[0]));
+            odd = odd.max(dist(&pair[1]));
         }
         if let [last] = pairs.remainder() {
-            even = even.max(s(last));
+            even = even.max(dist(last));
         }
         let worst = even.max(odd);
         // A NaN distance (a degenerate lane) is not sure, nor is a lane so nearly parallel
         // to the plane that `t` could overflow (|num| is bounded by the scene's extent, far
         // below 1e8), as `exit_near` is not sure of an infinite `t`.
-        let sure = den.cmpgt(Vec4::splat(1e-30)) & worst.cmple(Vec4::splat(-self.margin));
-        (sure.bitmask(), t)
+        let sure = den.gt(s(1e-30)) & worst.le(s(-self.margin));
+        (sure.bits(), t)
     }
 
     /// [`Hull::exit_index`] starting from a guess: the facet a neighbouring lane of the
@@ -598,11 +599,11 @@ mod tests {
                         assert_eq!(hull.exit_near(o, d, guess), want[q], "{shape:?} {o} {d}");
                     }
                 }
-                let lanes = |f: fn(Vec3) -> f32| Vec4::from_array(d4.map(f));
+                let lanes = |f: fn(Vec3) -> f32| F::from_array(d4.map(f));
                 let dv = [lanes(|d| d.x), lanes(|d| d.y), lanes(|d| d.z)];
-                let ov = [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)];
+                let ov = [F::splat(o.x), F::splat(o.y), F::splat(o.z)];
                 for j in 0..planes {
-                    let (mask, tv) = hull.leaves_by4(ov, dv, j);
+                    let (mask, tv) = hull.leaves_by::<4>(ov, dv, j);
                     for q in 0..4 {
                         if mask & (1 << q) != 0 {
                             sure += 1;

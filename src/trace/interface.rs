@@ -9,10 +9,10 @@
 //! Snell direction with its weight `w (1 − F)` (F the exact unpolarised Fresnel reflectance,
 //! [`fresnel_dielectric`]). Total internal reflection gives the reflection the whole weight.
 //!
-//! [`interface4`] is the same function over four lanes, each lane with the scalar
-//! function's operations in its order (no fused multiply-add, no reassociation), so both
-//! give the same bits; a test holds them to it on random, grazing and exactly critical
-//! inputs.
+//! [`interface_w`] is the same function over W lanes (4, 8 or 16), each lane with the
+//! scalar function's operations in its order (no fused multiply-add, no reassociation), so
+//! every width gives the scalar bits; a test holds them to it on random, grazing and exactly
+//! critical inputs, at each width and compiled for each instruction set this CPU has.
 //!
 //! **Polarisation.** The event is where a polarisation state will ride along: the Fresnel
 //! step already forms the s and p amplitude ratios (`rs`, `rp` in [`fresnel_dielectric`]);
@@ -20,9 +20,10 @@
 //! Mueller matrix of those two, in the plane of incidence spanned by `d` and `ns`, and leave
 //! with each child. Nothing else in the tracer needs to change for it.
 
-use glam::{BVec4A, Vec3, Vec4};
+use glam::Vec3;
 
-use crate::spectral::optics::{fresnel_dielectric4, reflect, refract};
+use crate::spectral::optics::{fresnel_dielectric_w, reflect, refract};
+use crate::wide::{F, M};
 
 /// The exact unpolarised Fresnel reflectance (the event's F), for a reflection alone: a
 /// split's reflected white ray weighs it at every grid wavelength.
@@ -89,45 +90,45 @@ pub fn absorbed_smooth(tp: &mut Smooth, a: &Smooth, t: f32) {
     }
 }
 
-/// [`Event`] of four lanes: x, y and z of each direction as vectors.
+/// [`Event`] of W lanes: x, y and z of each direction as lane vectors.
 #[derive(Clone, Copy, Debug)]
-pub struct Event4 {
+pub struct EventW<const W: usize> {
     /// The mirror directions.
-    pub reflected: [Vec4; 3],
+    pub reflected: [F<W>; 3],
     /// The reflections' weights.
-    pub reflected_weight: Vec4,
+    pub reflected_weight: F<W>,
     /// The refracted directions (meaningless in totally reflected lanes).
-    pub refracted: [Vec4; 3],
+    pub refracted: [F<W>; 3],
     /// The refractions' weights (meaningless in totally reflected lanes).
-    pub refracted_weight: Vec4,
+    pub refracted_weight: F<W>,
     /// The lanes totally reflected.
-    pub tir: BVec4A,
+    pub tir: M<W>,
 }
 
-/// [`interface`] of four lanes, with the scalar function's arithmetic lane by lane.
+/// [`interface`] of W lanes, with the scalar function's arithmetic lane by lane.
 #[inline(always)]
-pub fn interface4(
-    [dx, dy, dz]: [Vec4; 3],
-    [nx, ny, nz]: [Vec4; 3],
-    eta: Vec4,
-    weight: Vec4,
-) -> Event4 {
-    let one = Vec4::ONE;
+pub fn interface_w<const W: usize>(
+    [dx, dy, dz]: [F<W>; 3],
+    [nx, ny, nz]: [F<W>; 3],
+    eta: F<W>,
+    weight: F<W>,
+) -> EventW<W> {
+    let one = F::splat(1.0);
     // reflect(d, ns) = d − (2 (d · ns)) ns
     let dd = dx * nx + dy * ny + dz * nz;
-    let two_dd = Vec4::splat(2.0) * dd;
+    let two_dd = F::splat(2.0) * dd;
     let reflected = [dx - two_dd * nx, dy - two_dd * ny, dz - two_dd * nz];
     // refract(d, ns, eta)
     let cos_i = -dd;
-    let sin2_t = eta * eta * (one - cos_i * cos_i).max(Vec4::ZERO);
-    let tir = sin2_t.cmpge(one);
+    let sin2_t = eta * eta * (one - cos_i * cos_i).max(F::splat(0.0));
+    let tir = sin2_t.ge(one);
     let cos_t = (one - sin2_t).sqrt();
     let k = eta * cos_i - cos_t;
     let refracted = [eta * dx + k * nx, eta * dy + k * ny, eta * dz + k * nz];
-    let f = fresnel_dielectric4(cos_i, eta);
-    Event4 {
+    let f = fresnel_dielectric_w(cos_i, eta);
+    EventW {
         reflected,
-        reflected_weight: Vec4::select(tir, weight, weight * f),
+        reflected_weight: F::select(tir, weight, weight * f),
         refracted,
         refracted_weight: weight * (one - f),
         tir,
@@ -137,46 +138,65 @@ pub fn interface4(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wide::{Level, Wide};
 
-    /// Four lanes of `interface4` against `interface` lane by lane, bit for bit.
-    fn agree(cases: &[(Vec3, Vec3, f32, f32)]) -> usize {
-        let mut tir = 0;
-        for q in cases.chunks(4) {
-            let lane = |k: usize| q[k.min(q.len() - 1)];
-            let v = |f: &dyn Fn(usize) -> f32| Vec4::new(f(0), f(1), f(2), f(3));
-            let d = [
-                v(&|k| lane(k).0.x),
-                v(&|k| lane(k).0.y),
-                v(&|k| lane(k).0.z),
-            ];
-            let n = [
-                v(&|k| lane(k).1.x),
-                v(&|k| lane(k).1.y),
-                v(&|k| lane(k).1.z),
-            ];
-            let four = interface4(d, n, v(&|k| lane(k).2), v(&|k| lane(k).3));
-            for k in 0..q.len() {
-                let (d, ns, eta, w) = q[k];
-                let one = interface(d, ns, eta, w);
-                let at = |v: [Vec4; 3]| Vec3::new(v[0][k], v[1][k], v[2][k]);
-                let bits = |v: Vec3| v.to_array().map(f32::to_bits);
-                let case = format!("d {d:?} n {ns:?} eta {eta:?} w {w:?}");
-                assert_eq!(bits(at(four.reflected)), bits(one.reflected), "{case}");
-                assert_eq!(
-                    four.reflected_weight[k].to_bits(),
-                    one.reflected_weight.to_bits(),
-                    "{case}"
-                );
-                assert_eq!(four.tir.test(k), one.refracted.is_none(), "{case}");
-                match one.refracted {
-                    None => tir += 1,
-                    Some((dt, wt)) => {
-                        assert_eq!(bits(at(four.refracted)), bits(dt), "{case}");
-                        assert_eq!(four.refracted_weight[k].to_bits(), wt.to_bits(), "{case}");
+    /// W lanes of `interface_w` against `interface` lane by lane, bit for bit.
+    struct Agree<'c>(&'c [(Vec3, Vec3, f32, f32)]);
+
+    impl Wide for Agree<'_> {
+        type Output = usize;
+        #[inline(always)]
+        fn run<const W: usize>(self) -> usize {
+            let mut tir = 0;
+            for q in self.0.chunks(W) {
+                let lane = |k: usize| q[k.min(q.len() - 1)];
+                let v = |f: &dyn Fn(usize) -> f32| F::<W>::from_fn(f);
+                let d = [
+                    v(&|k| lane(k).0.x),
+                    v(&|k| lane(k).0.y),
+                    v(&|k| lane(k).0.z),
+                ];
+                let n = [
+                    v(&|k| lane(k).1.x),
+                    v(&|k| lane(k).1.y),
+                    v(&|k| lane(k).1.z),
+                ];
+                let wide = interface_w(d, n, v(&|k| lane(k).2), v(&|k| lane(k).3));
+                for k in 0..q.len() {
+                    let (d, ns, eta, w) = q[k];
+                    let one = interface(d, ns, eta, w);
+                    let at = |v: [F<W>; 3]| Vec3::new(v[0][k], v[1][k], v[2][k]);
+                    let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+                    let case = format!("W {W} d {d:?} n {ns:?} eta {eta:?} w {w:?}");
+                    assert_eq!(bits(at(wide.reflected)), bits(one.reflected), "{case}");
+                    assert_eq!(
+                        wide.reflected_weight[k].to_bits(),
+                        one.reflected_weight.to_bits(),
+                        "{case}"
+                    );
+                    assert_eq!(wide.tir.test(k), one.refracted.is_none(), "{case}");
+                    match one.refracted {
+                        None => tir += 1,
+                        Some((dt, wt)) => {
+                            assert_eq!(bits(at(wide.refracted)), bits(dt), "{case}");
+                            assert_eq!(wide.refracted_weight[k].to_bits(), wt.to_bits(), "{case}");
+                        }
                     }
                 }
             }
+            tir
         }
+    }
+
+    /// The cases at every width and instruction set this CPU has (4 lanes on the baseline,
+    /// and 4, 8 and 16 compiled for AVX2 and AVX-512 where present).
+    fn agree(cases: &[(Vec3, Vec3, f32, f32)]) -> usize {
+        let tir = Level::Base.run(Agree(cases));
+        for level in [Level::avx2(), Level::avx512()].into_iter().flatten() {
+            assert_eq!(level.run(Agree(cases)), tir);
+        }
+        assert_eq!(Agree(cases).run::<8>(), tir);
+        assert_eq!(Agree(cases).run::<16>(), tir);
         tir
     }
 
@@ -185,7 +205,7 @@ mod tests {
     /// angle (sin²θ_t = 1 to the bit, on the total-reflection side) and on either side of it;
     /// at normal incidence; and at the extremes of weight that stay finite.
     #[test]
-    fn four_lanes_are_the_scalar_event_to_the_bit() {
+    fn lanes_are_the_scalar_event_to_the_bit_at_every_width() {
         let mut rng = crate::trace::sampler::Sampler::photon(18, 0, 0);
         let mut u = move || rng.next_photon();
         let mut cases = Vec::new();

@@ -1,31 +1,33 @@
 //! Wavelength bundles: the monochromatic rays of one split that enter a convex stone,
-//! stepped together four lanes at a time, with the per-ray tracer's arithmetic.
+//! stepped together W lanes at a time (4, 8 or 16, [`crate::wide::Level`]), with the per-ray
+//! tracer's arithmetic.
 
-use glam::{BVec4A, Vec3, Vec4};
+use glam::Vec3;
 
 use crate::scene::sequence::LaneWidth;
 use crate::spectral::spectrum::Smooth;
 use crate::trace::frame_scene::Surface;
 use crate::trace::hull::{direction_bin, Guesses, Hull};
-use crate::trace::interface::{absorbed, interface, interface4, relative_index};
+use crate::trace::interface::{absorbed, interface, interface_w, relative_index};
 use crate::trace::mono::Sky;
 use crate::trace::tracer::{Bounce, Media, MonoRay, Tracer, Walk, ENTERED, OUTSIDE};
 use crate::trace::wavelengths::Mono;
+use crate::wide::{Wide, F, M};
 
 /// The monochromatic rays of one split that entered a convex stone, traced together.
 ///
 /// Inside a convex stone a ray's only next surface is the stone itself, and of each hit's
 /// two branches the reflection stays inside and the refraction leaves. So each lane's tree
 /// inside the stone is a chain, all lanes of a bundle are at the same depth at every step,
-/// and a step takes the lanes four at a time: the facet the lane before them left by is
-/// tested for all four at once ([`Hull::leaves_by4`]), a lane it does not take searches
-/// from a learned guess ([`Hull::exit_near`]), then Snell and Fresnel run on the four
+/// and a step takes the lanes W at a time: the facet the lane before them left by is
+/// tested for all W at once ([`Hull::leaves_by`]), a lane it does not take searches
+/// from a learned guess ([`Hull::exit_near`]), then Snell and Fresnel run on the W
 /// together, each with its own facet. Lanes that refract out leave the bundle: traced at
 /// once when only lights and sky lie beyond, else queued for the per-ray path in its order
 /// (they may meet anything); lanes that die (depth, weight) are dropped. Lanes hitting
 /// different facets need no splitting.
 ///
-/// [`Hull::leaves_by4`]: crate::trace::frame_scene::Hull::leaves_by4
+/// [`Hull::leaves_by`]: crate::trace::frame_scene::Hull::leaves_by
 /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
 #[derive(Clone, Copy)]
 pub(crate) struct Bundle {
@@ -40,20 +42,6 @@ pub(crate) struct Bundle {
     /// The mono stack's length when the bundle was made: it is traced when the stack is
     /// back to this length, which is when the per-ray path would have reached its rays.
     pub(crate) mono_len: usize,
-}
-
-/// One lane of a bundle: what changes from step to step.
-#[derive(Clone, Copy)]
-pub(crate) struct Lane {
-    pub(crate) o: Vec3,
-    pub(crate) d: Vec3,
-    pub(crate) weight: f32,
-    /// The lane's position in its split (the order the per-ray path pushed them), and the
-    /// index of its [`LaneConst`] from the bundle's first lane.
-    pub(crate) id: u32,
-    /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
-    /// direction, what its exit guess is learned from.
-    pub(crate) facet: u32,
 }
 
 /// One lane of a bundle: what it keeps from its split.
@@ -71,25 +59,44 @@ pub(crate) struct LaneConst {
     pub(crate) cmf: Vec3,
 }
 
+/// One lane of a bundle: what changes from step to step.
+#[derive(Clone, Copy)]
+pub(crate) struct Lane {
+    pub(crate) o: Vec3,
+    pub(crate) d: Vec3,
+    pub(crate) weight: f32,
+    /// The lane's position in its split (the order the per-ray path pushed them), and the
+    /// index of its [`LaneConst`] from the bundle's first lane.
+    pub(crate) id: u32,
+    /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
+    /// direction, what its exit guess is learned from.
+    pub(crate) facet: u32,
+}
+
 /// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
 /// as they die; their constants stay where the split put them (`consts[start + id]`).
+///
+/// The lanes are kept as an array of structures: a step loads W of them field by field,
+/// but a lane that stays is moved by one store, and measured (instruction counts, turntable
+/// frame 0) the structure of arrays cost more in its per-lane moves than its loads saved.
 #[derive(Default)]
 pub(crate) struct Lanes {
     pub(crate) lane: Vec<Lane>,
     pub(crate) consts: Vec<LaneConst>,
 }
 
-/// One field of four lanes as a vector.
-#[inline(always)]
-pub(crate) fn gather(l: [&Lane; 4], f: impl Fn(&Lane) -> f32) -> Vec4 {
-    Vec4::new(f(l[0]), f(l[1]), f(l[2]), f(l[3]))
-}
-
 impl Lanes {
+    /// Live lanes, of every waiting bundle.
     pub(crate) fn len(&self) -> usize {
         self.lane.len()
     }
 
+    /// Keeps the first `n` live lanes (the constants stay).
+    pub(crate) fn truncate_live(&mut self, n: usize) {
+        self.lane.truncate(n);
+    }
+
+    /// Keeps the first `n` lanes and their constants.
     pub(crate) fn truncate(&mut self, n: usize) {
         self.lane.truncate(n);
         self.consts.truncate(n);
@@ -106,31 +113,65 @@ impl Lanes {
         self.consts.push(c);
     }
 
-    /// Origins and directions of the `g ≤ 4` lanes from `k`, as x, y and z vectors (the last
-    /// lane repeated to fill four); the origin is `shared` when the lanes still share it.
-    #[inline]
-    pub(crate) fn load4(&self, k: usize, g: usize, shared: Option<Vec3>) -> ([Vec4; 3], [Vec4; 3]) {
+    /// Lane `k`'s origin.
+    #[inline(always)]
+    pub(crate) fn origin(&self, k: usize) -> Vec3 {
+        self.lane[k].o
+    }
+
+    /// Lane `k`'s direction.
+    #[inline(always)]
+    pub(crate) fn direction(&self, k: usize) -> Vec3 {
+        self.lane[k].d
+    }
+
+    /// Origins and directions of the `g ≤ W` lanes from `k`, as x, y and z vectors (the
+    /// last lane repeated to fill W); the origin is `shared` when the lanes still share it.
+    #[inline(always)]
+    pub(crate) fn load<const W: usize>(
+        &self,
+        k: usize,
+        g: usize,
+        shared: Option<Vec3>,
+    ) -> ([F<W>; 3], [F<W>; 3]) {
         let l = &self.lane[k..k + g];
-        let four = [&l[0], &l[1.min(g - 1)], &l[2.min(g - 1)], &l[g - 1]];
+        let at = |q: usize| &l[q.min(g - 1)];
         let o = match shared {
-            Some(o) => [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)],
+            Some(o) => [F::splat(o.x), F::splat(o.y), F::splat(o.z)],
             None => [
-                gather(four, |l| l.o.x),
-                gather(four, |l| l.o.y),
-                gather(four, |l| l.o.z),
+                F::from_fn(|q| at(q).o.x),
+                F::from_fn(|q| at(q).o.y),
+                F::from_fn(|q| at(q).o.z),
             ],
         };
         let d = [
-            gather(four, |l| l.d.x),
-            gather(four, |l| l.d.y),
-            gather(four, |l| l.d.z),
+            F::from_fn(|q| at(q).d.x),
+            F::from_fn(|q| at(q).d.y),
+            F::from_fn(|q| at(q).d.z),
         ];
         (o, d)
     }
 
+    /// Weights and n(λ) of the `g ≤ W` lanes from `k` of the bundle whose constants start
+    /// at `start`, as [`Lanes::load`] fills them.
+    #[inline(always)]
+    pub(crate) fn load_weight_ior<const W: usize>(
+        &self,
+        start: usize,
+        k: usize,
+        g: usize,
+    ) -> (F<W>, F<W>) {
+        let l = &self.lane[k..k + g];
+        let at = |q: usize| &l[q.min(g - 1)];
+        (
+            F::from_fn(|q| at(q).weight),
+            F::from_fn(|q| self.consts[start + at(q).id as usize].ior),
+        )
+    }
+
     /// Moves lane `from` to `to` (`to ≤ from`) with its new ray: compaction in place,
     /// order kept.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn keep(
         &mut self,
         from: usize,
@@ -167,6 +208,19 @@ pub(crate) struct Step<'h> {
     pub(crate) ends: bool,
 }
 
+/// Which lanes one vector step of a bundle takes.
+#[derive(Clone, Copy)]
+pub(crate) struct Group {
+    /// The first.
+    pub(crate) k0: usize,
+    /// How many (at most the step's width).
+    pub(crate) g: usize,
+    /// Their origin, while the bundle's lanes still share it.
+    pub(crate) shared: Option<Vec3>,
+    /// The stone's plane count.
+    pub(crate) planes: usize,
+}
+
 impl Tracer<'_> {
     /// Traces a wavelength bundle until every lane has left the stone or died: the rays
     /// that refract out are queued on the mono stack in the order the per-ray path would
@@ -174,6 +228,25 @@ impl Tracer<'_> {
     /// order), so diffuse hits beyond draw the same light samples. Every lane-step does what
     /// [`Tracer::mono_ray`] does for a ray inside a convex stone, with the same arithmetic.
     pub(crate) fn trace_bundle(&self, b: Bundle, w: &mut Walk) {
+        /// The bundle at the run's width, compiled for its instruction set.
+        struct Run<'t, 'a, 'w, 'x> {
+            tracer: &'t Tracer<'a>,
+            b: Bundle,
+            w: &'x mut Walk<'w>,
+        }
+        impl Wide for Run<'_, '_, '_, '_> {
+            type Output = ();
+            #[inline(always)]
+            fn run<const W: usize>(self) {
+                self.tracer.trace_bundle_w::<W>(self.b, self.w)
+            }
+        }
+        self.level.run(Run { tracer: self, b, w })
+    }
+
+    /// [`Tracer::trace_bundle`] W lanes to a step.
+    #[inline(always)]
+    fn trace_bundle_w<const W: usize>(&self, b: Bundle, w: &mut Walk) {
         let s = self.scene;
         let Surface::Dielectric {
             absorption,
@@ -206,28 +279,27 @@ impl Tracer<'_> {
                 depth,
                 ends,
             };
-            // Four lanes at a time against the facet of the lane before them, which the
+            // W lanes at a time against the facet of the lane before them, which the
             // neighbouring wavelengths almost always share (the first group: the facet that
             // rays leaving the first lane's last facet in about its direction last left
             // by); a lane that facet does not take searches from that learned guess.
-            let learned_slot =
-                |lane: &Lane| Guesses::key(b.inside, lane.facet, direction_bin(lane.d));
-            let first = learned_slot(&w.scratch.lanes.lane[start]);
+            let learned_slot = |l: &Lanes, k: usize| {
+                Guesses::key(b.inside, l.lane[k].facet, direction_bin(l.lane[k].d))
+            };
+            let first = learned_slot(&w.scratch.lanes, start);
             let mut guess = w.scratch.guesses.get(first, planes);
             let mut kept = start;
-            for i in (0..n).step_by(4) {
-                let g = (n - i).min(4);
+            for i in (0..n).step_by(W) {
+                let g = (n - i).min(W);
                 let k0 = start + i;
-                let sc = &mut *w.scratch;
                 if g <= 2 || self.settings.lanes == LaneWidth::Scalar {
                     // One or two lanes: the scalar search from the facet of the lane before
                     // (four neighbours to a step) and the scalar step cost less than a
-                    // four-lane step with lanes of nothing; three lanes take the four-lane
-                    // one.
+                    // vector step with lanes of nothing; three lanes take the vector one.
                     for k in k0..k0 + g {
-                        let lane = w.scratch.lanes.lane[k];
-                        let o = shared.unwrap_or(lane.o);
-                        let exit = hull.exit_near(o, lane.d, guess);
+                        let l = &w.scratch.lanes;
+                        let o = shared.unwrap_or_else(|| l.origin(k));
+                        let exit = hull.exit_near(o, l.direction(k), guess);
                         let (t, j) = exit.unwrap_or((f32::INFINITY, 0));
                         if t.is_finite() {
                             guess = j;
@@ -236,56 +308,24 @@ impl Tracer<'_> {
                     }
                     continue;
                 }
-                let (o4, d4) = sc.lanes.load4(k0, g, shared);
-                let mut tried = guess;
-                let (sure, t4) = hull.leaves_by4(o4, d4, tried);
-                let mut t = t4.max(Vec4::ZERO).to_array();
-                let mut facet = [tried; 4];
-                // Lanes `tried` does not take: the first searches from its learned guess,
-                // then the four lanes are tried again against the facet it found (lanes
-                // that have drifted apart share it in pairs or threes).
-                let mut pending = ((1u32 << g) - 1) & !sure;
-                while pending != 0 {
-                    let q = pending.trailing_zeros() as usize;
-                    pending &= pending - 1;
-                    let lane = sc.lanes.lane[k0 + q];
-                    let at = learned_slot(&lane);
-                    let o = shared.unwrap_or(lane.o);
-                    (t[q], facet[q]) = match hull.exit_near(o, lane.d, sc.guesses.get(at, planes)) {
-                        Some((t, j)) => {
-                            sc.guesses.set(at, j);
-                            (t, j)
-                        }
-                        None => (f32::INFINITY, 0),
-                    };
-                    if pending != 0 && t[q].is_finite() && facet[q] != tried {
-                        tried = facet[q];
-                        let (again, t4) = hull.leaves_by4(o4, d4, tried);
-                        let t4 = t4.max(Vec4::ZERO).to_array();
-                        let mut taken = again & pending;
-                        pending &= !taken;
-                        while taken != 0 {
-                            let r = taken.trailing_zeros() as usize;
-                            taken &= taken - 1;
-                            (t[r], facet[r]) = (t4[r], tried);
-                        }
+                // The group in the fewest quarters that hold it (up to the run's width), so
+                // no step computes more than three lanes of nothing.
+                let group = Group {
+                    k0,
+                    g,
+                    shared,
+                    planes,
+                };
+                match g {
+                    ..=4 => self.bundle_group::<4>(&st, group, &mut guess, &mut kept, w),
+                    5..=8 if W >= 8 => self.bundle_group::<8>(&st, group, &mut guess, &mut kept, w),
+                    9..=12 if W >= 12 => {
+                        self.bundle_group::<12>(&st, group, &mut guess, &mut kept, w)
                     }
-                }
-                for q in g..4 {
-                    (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
-                }
-                if let Some(q) = (0..g).rev().find(|&q| t[q].is_finite()) {
-                    guess = facet[q];
-                }
-                if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
-                    self.bundle_lanes4(&st, k0, g, (o4, d4), (t, facet), &mut kept, w);
-                } else {
-                    for q in 0..g {
-                        self.bundle_lane(&st, k0 + q, (t[q], facet[q]), &mut kept, w);
-                    }
+                    _ => self.bundle_group::<W>(&st, group, &mut guess, &mut kept, w),
                 }
             }
-            w.scratch.lanes.lane.truncate(kept);
+            w.scratch.lanes.truncate_live(kept);
             shared = None;
             depth += 1;
         }
@@ -322,6 +362,77 @@ impl Tracer<'_> {
         sc.escaped.clear();
     }
 
+    /// One step of the `g` lanes from `k0` of a bundle, W to a vector (`g ≤ W`): their
+    /// exits, then their interface events.
+    #[inline(always)]
+    fn bundle_group<const W: usize>(
+        &self,
+        st: &Step,
+        Group {
+            k0,
+            g,
+            shared,
+            planes,
+        }: Group,
+        guess: &mut u32,
+        kept: &mut usize,
+        w: &mut Walk,
+    ) {
+        let hull = st.hull;
+        let learned_slot = |l: &Lanes, k: usize| {
+            Guesses::key(st.inside, l.lane[k].facet, direction_bin(l.lane[k].d))
+        };
+        let sc = &mut *w.scratch;
+        let (o4, d4) = sc.lanes.load::<W>(k0, g, shared);
+        let mut tried = *guess;
+        let (sure, t4) = hull.leaves_by(o4, d4, tried);
+        let mut t = t4.max(F::splat(0.0)).to_array();
+        let mut facet = [tried; W];
+        // Lanes `tried` does not take: the first searches from its learned guess,
+        // then the W lanes are tried again against the facet it found (lanes that
+        // have drifted apart share it in pairs or threes).
+        let mut pending = ((1u32 << g) - 1) & !sure;
+        while pending != 0 {
+            let q = pending.trailing_zeros() as usize;
+            pending &= pending - 1;
+            let at = learned_slot(&sc.lanes, k0 + q);
+            let o = shared.unwrap_or_else(|| sc.lanes.origin(k0 + q));
+            let d = sc.lanes.direction(k0 + q);
+            (t[q], facet[q]) = match hull.exit_near(o, d, sc.guesses.get(at, planes)) {
+                Some((t, j)) => {
+                    sc.guesses.set(at, j);
+                    (t, j)
+                }
+                None => (f32::INFINITY, 0),
+            };
+            if pending != 0 && t[q].is_finite() && facet[q] != tried {
+                tried = facet[q];
+                let (again, t4) = hull.leaves_by(o4, d4, tried);
+                let t4 = t4.max(F::splat(0.0)).to_array();
+                let mut taken = again & pending;
+                pending &= !taken;
+                while taken != 0 {
+                    let r = taken.trailing_zeros() as usize;
+                    taken &= taken - 1;
+                    (t[r], facet[r]) = (t4[r], tried);
+                }
+            }
+        }
+        for q in g..W {
+            (t[q], facet[q]) = (t[g - 1], facet[g - 1]);
+        }
+        if let Some(q) = (0..g).rev().find(|&q| t[q].is_finite()) {
+            *guess = facet[q];
+        }
+        if st.absorption.is_none() && t[..g].iter().all(|t| t.is_finite()) {
+            self.bundle_lanes::<W>(st, k0, g, (o4, d4), (t, facet), kept, w);
+        } else {
+            for q in 0..g {
+                self.bundle_lane(st, k0 + q, (t[q], facet[q]), kept, w);
+            }
+        }
+    }
+
     /// One lane's step of a bundle: what [`Tracer::mono_ray`] does for a ray inside a
     /// convex stone, from the exit found for lane `i`. The reflection stays in the bundle
     /// (compacted to `kept`), the refraction leaves it.
@@ -334,19 +445,19 @@ impl Tracer<'_> {
         w: &mut Walk,
     ) {
         let l = &w.scratch.lanes;
-        let lane = l.lane[k];
-        let c = l.consts[st.start + lane.id as usize];
+        let id = l.lane[k].id;
+        let c = l.consts[st.start + id as usize];
         let r = MonoRay {
-            o: st.shared.unwrap_or(lane.o),
-            d: lane.d,
+            o: st.shared.unwrap_or_else(|| l.origin(k)),
+            d: l.direction(k),
             depth: st.depth,
             inside: st.inside,
             lambda: c.lambda,
             kind: c.kind,
-            throughput: lane.weight,
+            throughput: l.lane[k].weight,
             left: OUTSIDE,
         };
-        let (ior, id) = (c.ior, lane.id);
+        let ior = c.ior;
         if !t.is_finite() {
             self.mono_escape(&r, (c.sky, c.cmf), w);
             return;
@@ -412,37 +523,39 @@ impl Tracer<'_> {
         }
     }
 
-    /// [`Tracer::bundle_lane`] for the `g ≤ 4` lanes from `k0`, with finite exit distances,
-    /// in a stone without absorption: the geometry, Snell and Fresnel four lanes at a time,
+    /// [`Tracer::bundle_lane`] for the `g ≤ W` lanes from `k0`, with finite exit distances,
+    /// in a stone without absorption: the geometry, Snell and Fresnel W lanes at a time,
     /// with the scalar path's arithmetic operation for operation (so the same bits), then
     /// the children queued lane by lane in order.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn bundle_lanes4(
+    #[inline(always)]
+    pub(crate) fn bundle_lanes<const W: usize>(
         &self,
         st: &Step,
         k0: usize,
         g: usize,
-        ([ox, oy, oz], [dx, dy, dz]): ([Vec4; 3], [Vec4; 3]),
-        (t, facet): ([f32; 4], [u32; 4]),
+        ([ox, oy, oz], [dx, dy, dz]): ([F<W>; 3], [F<W>; 3]),
+        (t, facet): ([f32; W], [u32; W]),
         kept: &mut usize,
         w: &mut Walk,
     ) {
+        let s = F::<W>::splat;
         let l = &w.scratch.lanes;
-        let t = Vec4::from_array(t);
+        let t = F::from_array(t);
         let (mx, my, mz) = if facet.iter().all(|&f| f == facet[0]) {
-            // One facet for all four (the common case): its normal in every lane.
+            // One facet for every lane (the common case): its normal in every lane.
             let n = st.hull.plane(facet[0]);
-            (Vec4::splat(n.x), Vec4::splat(n.y), Vec4::splat(n.z))
+            (s(n.x), s(n.y), s(n.z))
         } else {
-            let normal = facet.map(|f| st.hull.plane(f));
+            let normal = |q: usize| st.hull.plane(facet[q]);
             (
-                Vec4::from_array(normal.map(|n| n.x)),
-                Vec4::from_array(normal.map(|n| n.y)),
-                Vec4::from_array(normal.map(|n| n.z)),
+                F::from_fn(|q| normal(q).x),
+                F::from_fn(|q| normal(q).y),
+                F::from_fn(|q| normal(q).z),
             )
         };
         let dn = dx * mx + dy * my + dz * mz;
-        if dn.cmplt(Vec4::ZERO).any() {
+        if dn.lt(s(0.0)).any() {
             // Entering from inside (not met in a convex stone): the scalar path decides.
             for q in 0..g {
                 self.bundle_lane(st, k0 + q, (t[q], facet[q]), kept, w);
@@ -452,36 +565,41 @@ impl Tracer<'_> {
         // Leaving: the normal on the ray's side is the inward one.
         let (nx, ny, nz) = (-mx, -my, -mz);
         let (px, py, pz) = (ox + t * dx, oy + t * dy, oz + t * dz);
-        let four = std::array::from_fn(|q| &l.lane[k0 + q.min(g - 1)]);
-        let weight = gather(four, |l| l.weight);
-        let ior = |q: usize| l.consts[st.start + four[q].id as usize].ior;
         // Leaving the stone, η = n(λ) / 1 in every lane.
-        let eta = Vec4::new(ior(0), ior(1), ior(2), ior(3));
-        let ev = interface4([dx, dy, dz], [nx, ny, nz], eta, weight);
+        let (weight, eta) = l.load_weight_ior::<W>(st.start, k0, g);
+        let ev = interface_w([dx, dy, dz], [nx, ny, nz], eta, weight);
         let ([rx, ry, rz], [tx, ty, tz]) = (ev.reflected, ev.refracted);
-        let tir = ev.tir.bitmask();
-        let one = Vec4::ONE;
+        let tir = ev.tir.bits();
+        let one = s(1.0);
         // Bounce::origin for both children.
-        let eps = Vec4::splat(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
-        let side = |ddot: Vec4| {
-            let up = ddot.cmpgt(Vec4::ZERO);
+        let eps = s(1e-5) * (one + px.abs().max(py.abs()).max(pz.abs()));
+        let side = |ddot: F<W>| {
+            let up = ddot.gt(s(0.0));
             (
-                Vec4::select(up, nx, -nx) * eps,
-                Vec4::select(up, ny, -ny) * eps,
-                Vec4::select(up, nz, -nz) * eps,
+                F::select(up, nx, -nx) * eps,
+                F::select(up, ny, -ny) * eps,
+                F::select(up, nz, -nz) * eps,
             )
         };
         let (ex, ey, ez) = side(rx * nx + ry * ny + rz * nz);
-        let refl_o = [px + ex, py + ey, pz + ez].map(|v| v.to_array());
-        let refl_d = [rx, ry, rz].map(|v| v.to_array());
+        let refl_o = [
+            (px + ex).to_array(),
+            (py + ey).to_array(),
+            (pz + ez).to_array(),
+        ];
+        let refl_d = [rx.to_array(), ry.to_array(), rz.to_array()];
         let (ex, ey, ez) = side(tx * nx + ty * ny + tz * nz);
         let refr_o4 = [px + ex, py + ey, pz + ez];
-        let refr_o = refr_o4.map(|v| v.to_array());
-        let refr_d = [tx, ty, tz].map(|v| v.to_array());
+        let refr_o = [
+            refr_o4[0].to_array(),
+            refr_o4[1].to_array(),
+            refr_o4[2].to_array(),
+        ];
+        let refr_d = [tx.to_array(), ty.to_array(), tz.to_array()];
         let (refl_w4, refr_w4) = (ev.reflected_weight, ev.refracted_weight);
         // The cut-offs of `admit` as masks, counted the same way: the reflection of every
         // lane, the refraction of every lane that is not totally reflected.
-        let lanes = (1u32 << g) - 1;
+        let lanes = ((1u64 << g) - 1) as u32;
         let tir = tir & lanes;
         let refracts = lanes & !tir;
         w.n.tir += tir.count_ones() as u64;
@@ -489,18 +607,18 @@ impl Tracer<'_> {
             w.n.cut_depth += (lanes.count_ones() + refracts.count_ones()) as u64;
             (0, 0)
         } else {
-            let min = Vec4::splat(self.settings.min_throughput);
-            let refl_cut = refl_w4.cmplt(min).bitmask() & lanes;
-            let refr_cut = refr_w4.cmplt(min).bitmask() & refracts;
+            let min = s(self.settings.min_throughput);
+            let refl_cut = refl_w4.lt(min).bits() & lanes;
+            let refr_cut = refr_w4.lt(min).bits() & refracts;
             w.n.cut_weight += (refl_cut.count_ones() + refr_cut.count_ones()) as u64;
             (lanes & !refl_cut, refracts & !refr_cut)
         };
-        let lane = |v: &[[f32; 4]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
+        let lane = |v: &[[f32; W]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
         let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
-        // Into a lights-only scene, the lanes the early outs show meet nothing, four at once.
+        // Into a lights-only scene, the lanes the early outs show meet nothing, W at once.
         let missing = if st.ends && leave != 0 {
             self.scene
-                .misses_all_leaving4(st.inside, refr_o4, [tx, ty, tz])
+                .misses_all_leaving(st.inside, refr_o4, [tx, ty, tz])
         } else {
             0
         };
@@ -512,9 +630,9 @@ impl Tracer<'_> {
         if sees != 0 {
             if let Some(env) = env {
                 let q0 = sees.trailing_zeros() as usize;
-                let seeing = BVec4A::from_array(std::array::from_fn(|q| sees & (1 << q) != 0));
-                let pick = |v: Vec4| Vec4::select(seeing, v, Vec4::splat(v[q0]));
-                sky_texel = Some(env.index4_of([pick(tx), pick(ty), pick(tz)], sees));
+                let seeing = M::<W>::from_bits(sees);
+                let pick = |v: F<W>| F::select(seeing, v, s(v[q0]));
+                sky_texel = Some(env.index_of([pick(tx), pick(ty), pick(tz)], sees));
             }
         }
         // Lanes that leave first (their ids and constants are read before any slot is
@@ -550,10 +668,10 @@ impl Tracer<'_> {
             };
             self.leave_bundle(st, id, out, w);
         }
-        if keep == 0b1111 {
-            // All four stay (the common case): a fixed loop of four.
+        if keep == lanes {
+            // Every lane stays (the common case): a plain loop.
             let l = &mut w.scratch.lanes;
-            for q in 0..4 {
+            for q in 0..g {
                 l.keep(
                     k0 + q,
                     *kept + q,
@@ -563,7 +681,7 @@ impl Tracer<'_> {
                     facet[q],
                 );
             }
-            *kept += 4;
+            *kept += g;
             return;
         }
         let mut m = keep;

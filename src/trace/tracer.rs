@@ -57,6 +57,7 @@ use crate::trace::hull::Guesses;
 use crate::trace::lanes::{Bundle, Lanes};
 use crate::trace::sampler::{Purpose, Sampler};
 use crate::trace::wavelengths::{Mono, Wavelengths};
+use crate::wide::Level;
 
 /// A white (polychromatic) ray and its throughput.
 #[derive(Clone, Copy)]
@@ -185,6 +186,8 @@ pub struct Tracer<'a> {
     pub(crate) stop: &'a AtomicUsize,
     /// The frame's caustic photons, gathered at white rays' diffuse hits.
     pub(crate) caustics: Option<&'a PhotonMap>,
+    /// The instruction set and width of bundle steps (`settings.lanes`).
+    pub(crate) level: Level,
 }
 
 impl<'a> Tracer<'a> {
@@ -207,6 +210,7 @@ impl<'a> Tracer<'a> {
             wavelengths: Wavelengths::of(settings),
             stop,
             caustics: None,
+            level: settings.lanes.level(),
         }
     }
 
