@@ -168,6 +168,7 @@ pub fn render_frame_passes(
             let mut depth = Vec::with_capacity(rgba.capacity());
             let mut id = Vec::with_capacity(rgba.capacity());
             let mut ids = Vec::with_capacity(spp as usize);
+            let mut values = Vec::with_capacity(spp as usize);
             let mut n = Counters::default();
             // Tracing time by tile, not by sample (a clock read per sample was 1 % of a
             // frame).
@@ -183,6 +184,7 @@ pub fn render_frame_passes(
                     let (mut hits, mut split_count) = (0u32, 0u32);
                     let mut dist = 0.0f64;
                     ids.clear();
+                    values.clear();
                     let rays_before = n.rays;
                     for s in 0..spp {
                         let mut sampler = Sampler::new(settings.seed, frame, pixel, s);
@@ -195,10 +197,18 @@ pub fn render_frame_passes(
                             height,
                             &sampler,
                         );
-                        let v = tracer.trace(o, d, &mut sampler, scratch, &mut n);
+                        let v = tracer.trace_deferring(o, d, &mut sampler, scratch, &mut n, s);
                         if tracer.cancelled() {
                             return None;
                         }
+                        values.push(v);
+                    }
+                    // The bundles the samples left waiting, stepped together.
+                    tracer.finish_samples(scratch, &mut n, &mut values);
+                    if tracer.cancelled() {
+                        return None;
+                    }
+                    for v in &values {
                         xyz += v.xyz;
                         hits += v.hit as u32;
                         split_count += v.splits;

@@ -35,8 +35,6 @@ pub(crate) struct Bundle {
     pub(crate) inside: u32,
     /// The origin all lanes share (the split point pushed inside).
     pub(crate) origin: Vec3,
-    /// Depth of every lane.
-    pub(crate) depth: u32,
     /// First lane in `Scratch::lanes`.
     pub(crate) start: usize,
     /// The mono stack's length when the bundle was made: it is traced when the stack is
@@ -71,6 +69,8 @@ pub(crate) struct Lane {
     /// The facet the lane last reflected off, or [`ENTERED`] on its first step: with its
     /// direction, what its exit guess is learned from.
     pub(crate) facet: u32,
+    /// The lane's depth (the lanes of one bundle share it; a wave mixes bundles).
+    pub(crate) depth: u32,
 }
 
 /// The lanes of the waiting bundles, bundle after bundle. A bundle's lanes are compacted
@@ -83,6 +83,10 @@ pub(crate) struct Lane {
 pub(crate) struct Lanes {
     pub(crate) lane: Vec<Lane>,
     pub(crate) consts: Vec<LaneConst>,
+    /// What each lane has seen so far (XYZ), beside its constants: a lane's light is summed
+    /// in its own bounce order, and the lanes' sums in lane order when its bundle is done,
+    /// so the total is the same whichever lanes shared a step.
+    pub(crate) acc: Vec<Vec3>,
 }
 
 impl Lanes {
@@ -100,17 +104,37 @@ impl Lanes {
     pub(crate) fn truncate(&mut self, n: usize) {
         self.lane.truncate(n);
         self.consts.truncate(n);
+        self.acc.truncate(n);
     }
 
-    pub(crate) fn push(&mut self, o: Vec3, d: Vec3, c: LaneConst, weight: f32, id: u32) {
+    /// A new lane at `depth`, with its constants.
+    pub(crate) fn push(
+        &mut self,
+        (o, d): (Vec3, Vec3),
+        c: LaneConst,
+        weight: f32,
+        id: u32,
+        depth: u32,
+    ) {
         self.lane.push(Lane {
             o,
             d,
             weight,
             id,
             facet: ENTERED,
+            depth,
         });
         self.consts.push(c);
+        self.acc.push(Vec3::ZERO);
+    }
+
+    /// The light lanes `from..` have seen, lane by lane in order.
+    pub(crate) fn seen_from(&self, from: usize, len: usize) -> Vec3 {
+        let mut total = Vec3::ZERO;
+        for a in &self.acc[from..from + len] {
+            total += *a;
+        }
+        total
     }
 
     /// Lane `k`'s origin.
@@ -181,13 +205,14 @@ impl Lanes {
         weight: f32,
         facet: u32,
     ) {
-        let id = self.lane[from].id;
+        let Lane { id, depth, .. } = self.lane[from];
         self.lane[to] = Lane {
             o,
             d,
             weight,
             id,
             facet,
+            depth: depth + 1,
         };
     }
 }
@@ -202,8 +227,6 @@ pub(crate) struct Step<'h> {
     pub(crate) absorption: Option<&'h Smooth>,
     /// The origin of every lane, on the first step.
     pub(crate) shared: Option<Vec3>,
-    /// Depth of every lane.
-    pub(crate) depth: u32,
     /// Whether rays leaving the stone can only meet lights or the sky.
     pub(crate) ends: bool,
 }
@@ -228,40 +251,63 @@ impl Tracer<'_> {
     /// order), so diffuse hits beyond draw the same light samples. Every lane-step does what
     /// [`Tracer::mono_ray`] does for a ray inside a convex stone, with the same arithmetic.
     pub(crate) fn trace_bundle(&self, b: Bundle, w: &mut Walk) {
-        /// The bundle at the run's width, compiled for its instruction set.
+        w.scratch.escaped.clear();
+        self.step_lanes(b.inside, b.start, Some(b.origin), w);
+        // What the lanes saw, then the lanes dropped.
+        let seen = w
+            .scratch
+            .lanes
+            .seen_from(b.start, w.scratch.lanes.acc.len() - b.start);
+        w.out.xyz += seen;
+        w.scratch.lanes.truncate(b.start);
+        self.queue_escapes(w);
+    }
+
+    /// Steps the lanes from `start` of `w.scratch.lanes`, all inside stone `inside` (their
+    /// origin `shared` while they still share one), until every lane has left or died, at
+    /// the run's width compiled for its instruction set.
+    pub(crate) fn step_lanes(&self, inside: u32, start: usize, shared: Option<Vec3>, w: &mut Walk) {
+        /// The steps at the run's width.
         struct Run<'t, 'a, 'w, 'x> {
             tracer: &'t Tracer<'a>,
-            b: Bundle,
+            at: (u32, usize, Option<Vec3>),
             w: &'x mut Walk<'w>,
         }
         impl Wide for Run<'_, '_, '_, '_> {
             type Output = ();
             #[inline(always)]
             fn run<const W: usize>(self) {
-                self.tracer.trace_bundle_w::<W>(self.b, self.w)
+                let (inside, start, shared) = self.at;
+                self.tracer.step_lanes_w::<W>(inside, start, shared, self.w)
             }
         }
-        self.level.run(Run { tracer: self, b, w })
+        self.level.run(Run {
+            tracer: self,
+            at: (inside, start, shared),
+            w,
+        })
     }
 
-    /// [`Tracer::trace_bundle`] W lanes to a step.
+    /// [`Tracer::step_lanes`] W lanes to a step.
     #[inline(always)]
-    fn trace_bundle_w<const W: usize>(&self, b: Bundle, w: &mut Walk) {
+    fn step_lanes_w<const W: usize>(
+        &self,
+        inside: u32,
+        start: usize,
+        mut shared: Option<Vec3>,
+        w: &mut Walk,
+    ) {
         let s = self.scene;
         let Surface::Dielectric {
             absorption,
             hull: Some(hull),
             ..
-        } = &s.surfaces[b.inside as usize]
+        } = &s.surfaces[inside as usize]
         else {
             unreachable!("bundles are made only inside convex dielectrics");
         };
-        let start = b.start;
-        let ends = s.leaving_ends(b.inside);
+        let ends = s.leaving_ends(inside);
         let planes = hull.planes();
-        let mut shared = Some(b.origin);
-        let mut depth = b.depth;
-        w.scratch.escaped.clear();
         loop {
             let n = w.scratch.lanes.len() - start;
             if n == 0 || self.cancelled() {
@@ -271,12 +317,11 @@ impl Tracer<'_> {
             w.n.mono_casts += n as u64;
             w.n.bundle_lanes += n as u64;
             let st = Step {
-                inside: b.inside,
+                inside,
                 start,
                 hull,
                 absorption: absorption.as_deref(),
                 shared,
-                depth,
                 ends,
             };
             // W lanes at a time against the facet of the lane before them, which the
@@ -284,7 +329,7 @@ impl Tracer<'_> {
             // rays leaving the first lane's last facet in about its direction last left
             // by); a lane that facet does not take searches from that learned guess.
             let learned_slot = |l: &Lanes, k: usize| {
-                Guesses::key(b.inside, l.lane[k].facet, direction_bin(l.lane[k].d))
+                Guesses::key(inside, l.lane[k].facet, direction_bin(l.lane[k].d))
             };
             let first = learned_slot(&w.scratch.lanes, start);
             let mut guess = w.scratch.guesses.get(first, planes);
@@ -327,9 +372,11 @@ impl Tracer<'_> {
             }
             w.scratch.lanes.truncate_live(kept);
             shared = None;
-            depth += 1;
         }
-        w.scratch.lanes.truncate(start);
+    }
+
+    /// The escapes of the bundle just traced onto the mono stack, in the per-ray order.
+    fn queue_escapes(&self, w: &mut Walk) {
         // Popped last-pushed first: so pushed by lane, and within a lane deepest first. The
         // escapes were recorded a step at a time (depth ascending), so a counting sort by
         // lane, filling each lane's run from its end, gives that order in linear time (a
@@ -450,7 +497,7 @@ impl Tracer<'_> {
         let r = MonoRay {
             o: st.shared.unwrap_or_else(|| l.origin(k)),
             d: l.direction(k),
-            depth: st.depth,
+            depth: l.lane[k].depth,
             inside: st.inside,
             lambda: c.lambda,
             kind: c.kind,
@@ -459,7 +506,9 @@ impl Tracer<'_> {
         };
         let ior = c.ior;
         if !t.is_finite() {
-            self.mono_escape(&r, (c.sky, c.cmf), w);
+            self.lane_sees(st.start + id as usize, w, |w| {
+                self.mono_escape(&r, (c.sky, c.cmf), w)
+            });
             return;
         }
         let normal = st.hull.plane(facet);
@@ -513,7 +562,7 @@ impl Tracer<'_> {
                     o: c.origin(),
                     d: c.d,
                     inside: c.inside,
-                    depth: st.depth + 1,
+                    depth: r.depth + 1,
                     throughput: cw,
                     left: st.inside,
                     ..r
@@ -603,16 +652,20 @@ impl Tracer<'_> {
         let tir = tir & lanes;
         let refracts = lanes & !tir;
         w.n.tir += tir.count_ones() as u64;
-        let (keep, leave) = if st.depth + 1 > self.settings.max_depth {
-            w.n.cut_depth += (lanes.count_ones() + refracts.count_ones()) as u64;
-            (0, 0)
-        } else {
-            let min = s(self.settings.min_throughput);
-            let refl_cut = refl_w4.lt(min).bits() & lanes;
-            let refr_cut = refr_w4.lt(min).bits() & refracts;
-            w.n.cut_weight += (refl_cut.count_ones() + refr_cut.count_ones()) as u64;
-            (lanes & !refl_cut, refracts & !refr_cut)
-        };
+        // Each lane's depth limit first, then the weight cut-off of the children of the
+        // lanes within it.
+        let depth = |q: usize| w.scratch.lanes.lane[k0 + q].depth;
+        let mut deep = 0u32;
+        for q in 0..g {
+            deep |= u32::from(depth(q) + 1 > self.settings.max_depth) << q;
+        }
+        w.n.cut_depth += (deep.count_ones() + (refracts & deep).count_ones()) as u64;
+        let (live, live_refracts) = (lanes & !deep, refracts & !deep);
+        let min = s(self.settings.min_throughput);
+        let refl_cut = refl_w4.lt(min).bits() & live;
+        let refr_cut = refr_w4.lt(min).bits() & live_refracts;
+        w.n.cut_weight += (refl_cut.count_ones() + refr_cut.count_ones()) as u64;
+        let (keep, leave) = (live & !refl_cut, live_refracts & !refr_cut);
         let lane = |v: &[[f32; W]; 3], q: usize| Vec3::new(v[0][q], v[1][q], v[2][q]);
         let (refl_w, refr_w) = (refl_w4.to_array(), refr_w4.to_array());
         // Into a lights-only scene, the lanes the early outs show meet nothing, W at once.
@@ -653,13 +706,13 @@ impl Tracer<'_> {
                     (Some(env), Some(texel)) => c.sky.of_texel(env.at(texel[q])),
                     _ => c.sky.seen(env, d),
                 };
-                w.out.xyz += (refr_w[q] * seen) * c.cmf;
+                w.scratch.lanes.acc[st.start + id as usize] += (refr_w[q] * seen) * c.cmf;
                 continue;
             }
             let out = MonoRay {
                 o,
                 d,
-                depth: st.depth + 1,
+                depth: l.lane[k0 + q].depth + 1,
                 inside: OUTSIDE,
                 lambda: c.lambda,
                 kind: c.kind,
@@ -702,11 +755,21 @@ impl Tracer<'_> {
         if st.ends {
             // Nothing it meets spawns a ray or draws a sample: nothing to order. What it
             // sees of the sky comes from the lane's constants.
-            let c = &w.scratch.lanes.consts[st.start + id as usize];
+            let at = st.start + id as usize;
+            let c = &w.scratch.lanes.consts[at];
             let seen = (c.sky, c.cmf);
-            self.mono_ray_seeing(out, || seen, w);
+            self.lane_sees(at, w, |w| self.mono_ray_seeing(out, || seen, w));
         } else {
-            w.scratch.escaped.push((id, st.depth, out));
+            w.scratch.escaped.push((id, out.depth - 1, out));
         }
+    }
+
+    /// Runs `f`, which adds light to the sample, and gives that light to lane `at` instead.
+    #[inline(always)]
+    fn lane_sees(&self, at: usize, w: &mut Walk, f: impl FnOnce(&mut Walk)) {
+        let sample = std::mem::replace(&mut w.out.xyz, Vec3::ZERO);
+        f(w);
+        let seen = std::mem::replace(&mut w.out.xyz, sample);
+        w.scratch.lanes.acc[at] += seen;
     }
 }

@@ -54,7 +54,7 @@ use crate::trace::caustics::PhotonMap;
 use crate::trace::counters::Counters;
 use crate::trace::frame_scene::FrameScene;
 use crate::trace::hull::Guesses;
-use crate::trace::lanes::{Bundle, Lanes};
+use crate::trace::lanes::{Bundle, Lane, Lanes};
 use crate::trace::sampler::{Purpose, Sampler};
 use crate::trace::wavelengths::{Mono, Wavelengths};
 use crate::wide::Level;
@@ -147,6 +147,32 @@ pub struct Scratch {
     /// Counting-sort space for the escapes of a bundle.
     pub(crate) run_end: Vec<u32>,
     pub(crate) slot: Vec<u32>,
+    /// The bundles of a pixel's samples whose escapes meet only lights and sky, waiting to
+    /// be stepped together ([`Wave`]).
+    pub(crate) wave: Wave,
+}
+
+/// The most lanes a [`Wave`] keeps before it is stepped (so its memory is bounded whatever
+/// the sample and wavelength counts): far more than a vector step needs to stay full.
+pub(crate) const WAVE_LANES: usize = 2048;
+
+/// Wavelength bundles of many samples stepped as one: the lanes of every bundle a pixel's
+/// samples made in one stone whose escapes can meet only lights or the sky (so tracing them
+/// later draws no sample and changes nothing else), kept until the pixel's samples are
+/// done, then stepped W at a time across bundles, so vectors stay full while lanes of
+/// different splits end at different depths. Each bundle's light, summed lane by lane
+/// ([`Lanes::seen_from`]), is added to its own sample after that sample's other light: the
+/// same bits whichever lanes shared a step, at any width and for any number of samples.
+#[derive(Default)]
+pub(crate) struct Wave {
+    /// The lanes of the waiting bundles; a lane's `id` is its index in `lanes.consts`.
+    pub(crate) lanes: Lanes,
+    /// The stone they are in.
+    pub(crate) stone: u32,
+    /// Per waiting bundle: its sample, its first lane constant and its lane count.
+    pub(crate) bundles: Vec<(u32, usize, usize)>,
+    /// Per bundle stepped: its sample and its light, in the order the bundles were made.
+    pub(crate) seen: Vec<(u32, Vec3)>,
 }
 
 /// `Lane::facet` of a lane that has just entered its stone.
@@ -259,6 +285,23 @@ impl<'a> Tracer<'a> {
         scratch: &mut Scratch,
         n: &mut Counters,
     ) -> SampleValue {
+        let mut v = self.trace_deferring(o, d, sampler, scratch, n, 0);
+        self.finish_samples(scratch, n, std::slice::from_mut(&mut v));
+        v
+    }
+
+    /// [`Tracer::trace`] of sample `sample` of a pixel, with the bundles that can wait left
+    /// in `scratch`'s [`Wave`]: its value is final once [`Tracer::finish_samples`] has run
+    /// over the pixel's samples.
+    pub fn trace_deferring(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        sampler: &mut Sampler,
+        scratch: &mut Scratch,
+        n: &mut Counters,
+        sample: u32,
+    ) -> SampleValue {
         n.camera_rays += 1;
         scratch.white.clear();
         scratch.spectra.clear();
@@ -307,7 +350,11 @@ impl<'a> Tracer<'a> {
                 if let Some(b) = w.scratch.bundles.last().copied() {
                     if b.mono_len == w.scratch.mono.len() {
                         w.scratch.bundles.pop();
-                        self.trace_bundle(b, &mut w);
+                        if self.scene.leaving_ends(b.inside) {
+                            self.defer(b, sample, &mut w);
+                        } else {
+                            self.trace_bundle(b, &mut w);
+                        }
                         continue;
                     }
                 }
@@ -318,12 +365,86 @@ impl<'a> Tracer<'a> {
             }
             w.n.split_ns += mono_start.elapsed().as_nanos() as u64;
         }
-        let mut out = w.out;
-        if !out.xyz.is_finite() {
-            w.n.nan_samples += 1;
-            out.xyz = Vec3::ZERO;
+        w.out
+    }
+
+    /// Moves bundle `b` of sample `sample` (the last bundle's lanes) into the wave, first
+    /// stepping the wave if it holds another stone's lanes.
+    fn defer(&self, b: Bundle, sample: u32, w: &mut Walk) {
+        let waiting = w.scratch.wave.lanes.lane.len();
+        if waiting >= WAVE_LANES || (w.scratch.wave.stone != b.inside && waiting > 0) {
+            self.step_wave(w);
         }
-        out
+        let sc = &mut *w.scratch;
+        let wave = &mut sc.wave;
+        wave.stone = b.inside;
+        let base = wave.lanes.consts.len();
+        let count = sc.lanes.consts.len() - b.start;
+        wave.bundles.push((sample, base, count));
+        for lane in &sc.lanes.lane[b.start..] {
+            wave.lanes.lane.push(Lane {
+                id: base as u32 + lane.id,
+                ..*lane
+            });
+        }
+        wave.lanes
+            .consts
+            .extend_from_slice(&sc.lanes.consts[b.start..]);
+        wave.lanes.acc.extend_from_slice(&sc.lanes.acc[b.start..]);
+        sc.lanes.truncate(b.start);
+    }
+
+    /// Steps every lane of the wave to its end and keeps each bundle's light.
+    fn step_wave(&self, w: &mut Walk) {
+        let started = Instant::now();
+        let sc = &mut *w.scratch;
+        std::mem::swap(&mut sc.lanes, &mut sc.wave.lanes);
+        let stone = sc.wave.stone;
+        self.step_lanes(stone, 0, None, w);
+        let sc = &mut *w.scratch;
+        for &(sample, base, count) in &sc.wave.bundles {
+            sc.wave.seen.push((sample, sc.lanes.seen_from(base, count)));
+        }
+        sc.wave.bundles.clear();
+        sc.lanes.truncate(0);
+        std::mem::swap(&mut sc.lanes, &mut sc.wave.lanes);
+        w.n.split_ns += started.elapsed().as_nanos() as u64;
+    }
+
+    /// Finishes a pixel's samples traced by [`Tracer::trace_deferring`] (`values[s]` of
+    /// sample `s`): steps the wave, adds each bundle's light to its sample, and zeroes (and
+    /// counts) a sample that is not finite.
+    pub fn finish_samples(
+        &self,
+        scratch: &mut Scratch,
+        n: &mut Counters,
+        values: &mut [SampleValue],
+    ) {
+        if !scratch.wave.lanes.lane.is_empty() && !self.cancelled() {
+            // Nothing a wave's lanes meet draws a sample.
+            let mut sampler = Sampler::new(0, 0, 0, 0);
+            let mut w = Walk {
+                sampler: &mut sampler,
+                scratch,
+                n,
+                out: SampleValue::default(),
+                jitter: 0.5,
+            };
+            self.step_wave(&mut w);
+        }
+        scratch.wave.lanes.truncate(0);
+        scratch.wave.bundles.clear();
+        for (sample, seen) in scratch.wave.seen.drain(..) {
+            if let Some(v) = values.get_mut(sample as usize) {
+                v.xyz += seen;
+            }
+        }
+        for v in values {
+            if !v.xyz.is_finite() {
+                n.nan_samples += 1;
+                v.xyz = Vec3::ZERO;
+            }
+        }
     }
 
     /// Whether a ray spawned at a hit at `depth` with `weight` (for a white ray, its largest
@@ -394,5 +515,84 @@ impl Bounce {
             -self.ns
         };
         self.p + side * eps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::sequence::LaneWidth;
+    use crate::trace::extract::extract;
+
+    /// A pixel's samples traced together, their bundles stepped as one wave, give each
+    /// sample the very bits it gets traced alone (a wave of one bundle), at every width:
+    /// which lanes share a step changes nothing.
+    #[test]
+    fn a_wave_of_many_samples_is_each_sample_alone_to_the_bit() {
+        let text = r#"(name: "b", camera: (position: (0.0, 2.6, 1.75), target: (0.0, -0.05, 0.0)),
+            tracer: (wavelengths: 9, max_depth: 12),
+            lights: [(shape: Rect(width: 0.25, height: 0.25), emission: (spectrum: D65, strength: Radiance(60.0)),
+                      transform: (translation: (0.621, 1.7, 2.318)), target: (0.0, 0.0, 0.0))],
+            gems: [(shape: Brilliant(), material: Dielectric(index: Preset("diamond")))])"#;
+        let spec = crate::scene::sequence::parse(text, "<test>").unwrap();
+        let mut settings = spec.tracer.clone();
+        let scene =
+            crate::scene::resolve::resolve(spec, "<test>", std::path::Path::new(".")).unwrap();
+        let fs = extract(&scene.world, &scene.background, 1.0);
+        let mut widths = vec![LaneWidth::Scalar, LaneWidth::Sse];
+        widths.extend(
+            [LaneWidth::Avx2, LaneWidth::Avx512]
+                .into_iter()
+                .filter(|w| w.level().lanes() > 4),
+        );
+        let mut first: Option<Vec<u32>> = None;
+        for lanes in widths {
+            settings.lanes = lanes;
+            let tracer = Tracer::new(&fs, &settings);
+            let (mut scratch, mut n) = (Scratch::default(), Counters::default());
+            let (mut together, mut alone) = (Vec::new(), Vec::new());
+            let mut splits = 0;
+            for pixel in 0..64u32 {
+                let ray = |s: u32| {
+                    let (x, y) = (
+                        40.0 + (pixel % 8) as f32 * 0.7,
+                        30.0 + (pixel / 8) as f32 * 0.7,
+                    );
+                    tracer.camera_ray(x + 0.1 * s as f32, y, 80, 60, &Sampler::new(1, 0, pixel, s))
+                };
+                let mut values = Vec::new();
+                for s in 0..8 {
+                    let (o, d) = ray(s);
+                    let mut sampler = Sampler::new(1, 0, pixel, s);
+                    values.push(tracer.trace_deferring(
+                        o,
+                        d,
+                        &mut sampler,
+                        &mut scratch,
+                        &mut n,
+                        s,
+                    ));
+                }
+                tracer.finish_samples(&mut scratch, &mut n, &mut values);
+                for s in 0..8 {
+                    let (o, d) = ray(s);
+                    let mut sampler = Sampler::new(1, 0, pixel, s);
+                    let v = tracer.trace(o, d, &mut sampler, &mut scratch, &mut n);
+                    splits += v.splits;
+                    alone.extend(v.xyz.to_array().map(f32::to_bits));
+                }
+                together.extend(
+                    values
+                        .iter()
+                        .flat_map(|v| v.xyz.to_array().map(f32::to_bits)),
+                );
+            }
+            assert!(splits > 100, "{splits} splits");
+            assert_eq!(together, alone, "{lanes:?}");
+            match &first {
+                None => first = Some(together),
+                Some(f) => assert_eq!(f, &together, "{lanes:?} against scalar"),
+            }
+        }
     }
 }

@@ -253,7 +253,6 @@ impl Tracer<'_> {
             let b = Bundle {
                 inside: h.media.refracted,
                 origin,
-                depth: h.depth + 1,
                 start: w.scratch.lanes.len(),
                 mono_len: w.scratch.mono.len(),
             };
@@ -284,7 +283,9 @@ impl Tracer<'_> {
                     sky,
                     cmf: cmf(lambda),
                 };
-                w.scratch.lanes.push(origin, dt, c, weight, lane_id);
+                w.scratch
+                    .lanes
+                    .push((origin, dt), c, weight, lane_id, h.depth + 1);
                 lane_id += 1;
                 return;
             }
