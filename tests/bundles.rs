@@ -530,9 +530,11 @@ fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
     };
     let has = |w: LaneWidth| w.level().lanes() > 4;
     let (avx2, avx512) = (has(LaneWidth::Avx2), has(LaneWidth::Avx512));
+    // The widths to compare: those the CPU has, up to the one GEMFIRE_SIMD names.
+    let testable = LaneWidth::up_to_env();
     let mut widths = vec!["scalar", "sse", "auto"];
-    widths.extend(avx2.then_some("avx2"));
-    widths.extend(avx512.then_some("avx512"));
+    widths.extend(testable.contains(&LaneWidth::Avx2).then_some("avx2"));
+    widths.extend(testable.contains(&LaneWidth::Avx512).then_some("avx512"));
     let mut frames = Vec::new();
     for simd in &widths {
         let out = dir.path().join(simd);

@@ -327,7 +327,7 @@ fn absorption_follows_beer_lambert_along_the_path_inside() {
 
 /// Every shipped sequence (and the bench scene) renders frame 1 to the same bytes on one
 /// thread and on two, and at every lane width this CPU has (`GEMFIRE_SIMD`: scalar, sse,
-/// and avx2 and avx512 where present; a farm node without them runs the rest), with
+/// and avx2 and avx512 where present, up to the width `GEMFIRE_SIMD` names), with
 /// dispersion and without: the farm's promise that a frame does not depend on the machine,
 /// held on every scene a user starts from (small, with few caustic photons, so the whole set
 /// takes seconds).
@@ -381,7 +381,7 @@ fn every_shipped_sequence_is_bit_identical_on_any_thread_count_and_lane_width() 
                 sse,
                 "{name}, dispersion {dispersion}: scalar lanes against four"
             );
-            for wide in [LaneWidth::Avx2, LaneWidth::Avx512] {
+            for wide in LaneWidth::up_to_env() {
                 if wide.level().lanes() > 4 {
                     assert_eq!(
                         encode(2, wide),

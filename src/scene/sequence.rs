@@ -147,17 +147,26 @@ pub enum WavelengthMode {
 /// How many lanes of a wavelength bundle one SIMD step takes (`GEMFIRE_SIMD`). Every width
 /// computes each lane with the same operations in the same order, so frames are the same
 /// bytes at every width; only the time differs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LaneWidth {
     /// One lane at a time (`GEMFIRE_SIMD=scalar`): the reference.
     Scalar,
     /// Four lanes to a step (`sse`; SSE2 on x86-64, NEON on aarch64): every machine has it.
-    #[default]
     Sse,
     /// Eight lanes to a step, compiled for AVX2 (`avx2`, x86-64-v3).
     Avx2,
     /// Sixteen lanes to a step, compiled for AVX-512 (`avx512`, x86-64-v4: F, VL, BW, DQ, CD).
     Avx512,
+}
+
+/// The width `GEMFIRE_SIMD` names, else the widest this CPU has ([`LaneWidth::best`]), so
+/// a library user, a bench or a test runs at the width a command would (the command itself
+/// refuses a name it cannot honour; here such a name falls back to the widest).
+impl Default for LaneWidth {
+    fn default() -> LaneWidth {
+        LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref())
+            .unwrap_or_else(|_| LaneWidth::best())
+    }
 }
 
 impl LaneWidth {
@@ -191,6 +200,34 @@ impl LaneWidth {
             Some(other) => Err(format!(
                 "GEMFIRE_SIMD={other:?} is not one of auto, scalar, sse, avx2, avx512 ({widths})"
             )),
+        }
+    }
+
+    /// Every width this CPU has, narrowest first, up to the one `GEMFIRE_SIMD` names (all of
+    /// them when it is unset or `auto`): what a machine without the wider ones would run, so
+    /// `GEMFIRE_SIMD=sse cargo test` tests as a node without AVX2 would.
+    pub fn up_to_env() -> Vec<LaneWidth> {
+        let cap = LaneWidth::from_env(std::env::var("GEMFIRE_SIMD").ok().as_deref())
+            .unwrap_or(LaneWidth::Sse);
+        [
+            LaneWidth::Scalar,
+            LaneWidth::Sse,
+            LaneWidth::Avx2,
+            LaneWidth::Avx512,
+        ]
+        .into_iter()
+        .filter(|w| w.rank() <= cap.rank())
+        .filter(|w| matches!(w, LaneWidth::Scalar | LaneWidth::Sse) || w.level().lanes() > 4)
+        .collect()
+    }
+
+    /// The widths in order, narrowest first.
+    fn rank(self) -> u32 {
+        match self {
+            LaneWidth::Scalar => 0,
+            LaneWidth::Sse => 1,
+            LaneWidth::Avx2 => 2,
+            LaneWidth::Avx512 => 3,
         }
     }
 
@@ -309,7 +346,7 @@ impl Default for TracerSettings {
             caustics: None,
             dispersion: true,
             per_ray: false,
-            lanes: LaneWidth::Sse,
+            lanes: LaneWidth::default(),
         }
     }
 }

@@ -539,12 +539,7 @@ mod tests {
         let scene =
             crate::scene::resolve::resolve(spec, "<test>", std::path::Path::new(".")).unwrap();
         let fs = extract(&scene.world, &scene.background, 1.0);
-        let mut widths = vec![LaneWidth::Scalar, LaneWidth::Sse];
-        widths.extend(
-            [LaneWidth::Avx2, LaneWidth::Avx512]
-                .into_iter()
-                .filter(|w| w.level().lanes() > 4),
-        );
+        let widths = LaneWidth::up_to_env();
         let mut first: Option<Vec<u32>> = None;
         for lanes in widths {
             settings.lanes = lanes;
