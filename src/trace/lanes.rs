@@ -25,7 +25,9 @@ use crate::wide::{Wide, F, M};
 /// together, each with its own facet. Lanes that refract out leave the bundle: traced at
 /// once when only lights and sky lie beyond, else queued for the per-ray path in its order
 /// (they may meet anything); lanes that die (depth, weight) are dropped. Lanes hitting
-/// different facets need no splitting.
+/// different facets need no splitting. Where only lights and sky lie beyond the stone, the
+/// bundles of a pixel's samples wait and step together as one
+/// [`Wave`](crate::trace::tracer::Wave), each lane with its own depth.
 ///
 /// [`Hull::leaves_by`]: crate::trace::frame_scene::Hull::leaves_by
 /// [`Hull::exit_near`]: crate::trace::frame_scene::Hull::exit_near
