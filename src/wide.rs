@@ -162,10 +162,18 @@ impl<const W: usize> F<W> {
         self.cmp(o, Vec4::cmpge)
     }
 
-    /// Lane `q`.
+    /// Lanes `4c..4c + 4` as glam's vector.
     #[inline(always)]
-    pub fn lane(self, q: usize) -> f32 {
-        self.0[q / 4][q % 4]
+    pub fn quarter(self, c: usize) -> Vec4 {
+        self.0[c]
+    }
+}
+
+/// Four lanes from glam's vector.
+impl From<Vec4> for F<4> {
+    #[inline(always)]
+    fn from(v: Vec4) -> F<4> {
+        F::quarters(|_| v)
     }
 }
 
@@ -248,15 +256,23 @@ impl<const W: usize> M<W> {
     }
 }
 
+impl<const W: usize> M<W> {
+    /// `f` of each quarter of `self` and `o`.
+    #[inline(always)]
+    fn zip(self, o: M<W>, f: impl Fn(BVec4A, BVec4A) -> BVec4A) -> M<W> {
+        let mut m = self.0;
+        for (v, o) in m.iter_mut().zip(o.0).take(F::<W>::QUARTERS) {
+            *v = f(*v, o);
+        }
+        M(m)
+    }
+}
+
 impl<const W: usize> BitAnd for M<W> {
     type Output = M<W>;
     #[inline(always)]
     fn bitand(self, o: M<W>) -> M<W> {
-        let mut m = self.0;
-        for (v, o) in m.iter_mut().zip(o.0).take(F::<W>::QUARTERS) {
-            *v &= o;
-        }
-        M(m)
+        self.zip(o, |a, b| a & b)
     }
 }
 
@@ -264,11 +280,7 @@ impl<const W: usize> BitOr for M<W> {
     type Output = M<W>;
     #[inline(always)]
     fn bitor(self, o: M<W>) -> M<W> {
-        let mut m = self.0;
-        for (v, o) in m.iter_mut().zip(o.0).take(F::<W>::QUARTERS) {
-            *v |= o;
-        }
-        M(m)
+        self.zip(o, |a, b| a | b)
     }
 }
 
@@ -276,11 +288,7 @@ impl<const W: usize> Not for M<W> {
     type Output = M<W>;
     #[inline(always)]
     fn not(self) -> M<W> {
-        let mut m = self.0;
-        for v in m.iter_mut().take(F::<W>::QUARTERS) {
-            *v = !*v;
-        }
-        M(m)
+        self.zip(self, |a, _| !a)
     }
 }
 

@@ -405,8 +405,7 @@ impl Environment {
         for c in 0..W / 4 {
             let m = (lanes >> (4 * c)) & 0b1111;
             if m != 0 {
-                let v = |f: F<W>| Vec4::new(f[4 * c], f[4 * c + 1], f[4 * c + 2], f[4 * c + 3]);
-                let four = self.index4_of([v(d[0]), v(d[1]), v(d[2])], m);
+                let four = self.index4_of([d[0].quarter(c), d[1].quarter(c), d[2].quarter(c)], m);
                 out[4 * c..4 * c + 4].copy_from_slice(&four);
             }
         }

@@ -147,7 +147,8 @@ pub enum WavelengthMode {
 /// How many lanes of a wavelength bundle one SIMD step takes (`GEMFIRE_SIMD`). Every width
 /// computes each lane with the same operations in the same order, so frames are the same
 /// bytes at every width; only the time differs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Ordered narrowest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum LaneWidth {
     /// One lane at a time (`GEMFIRE_SIMD=scalar`): the reference.
     Scalar,
@@ -216,19 +217,9 @@ impl LaneWidth {
             LaneWidth::Avx512,
         ]
         .into_iter()
-        .filter(|w| w.rank() <= cap.rank())
+        .filter(|&w| w <= cap)
         .filter(|w| matches!(w, LaneWidth::Scalar | LaneWidth::Sse) || w.level().lanes() > 4)
         .collect()
-    }
-
-    /// The widths in order, narrowest first.
-    fn rank(self) -> u32 {
-        match self {
-            LaneWidth::Scalar => 0,
-            LaneWidth::Sse => 1,
-            LaneWidth::Avx2 => 2,
-            LaneWidth::Avx512 => 3,
-        }
     }
 
     /// What `auto` picks: the widest width this CPU has.

@@ -288,7 +288,7 @@ pub(crate) fn may_meet(spheres: &[[Vec4; 4]], o: Vec3, d: Vec3) -> bool {
         // Inside a sphere, or ahead of the ray and passing within its radius (the squared
         // distance of the centre from the line is oc² − b²/|d|²).
         let inside = oc2.cmple(*r2);
-        let f = |v: Vec4| F::<4>::from_array(v.to_array());
+        let f = F::<4>::from;
         let ahead =
             b.cmpgt(Vec4::ZERO).bitmask() & passes_within(f(oc2), f(b), f(dd), f(*r2)).bits();
         inside.any() || ahead != 0
