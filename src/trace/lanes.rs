@@ -233,19 +233,6 @@ pub(crate) struct Step<'h> {
     pub(crate) ends: bool,
 }
 
-/// Which lanes one vector step of a bundle takes.
-#[derive(Clone, Copy)]
-pub(crate) struct Group {
-    /// The first.
-    pub(crate) k0: usize,
-    /// How many (at most the step's width).
-    pub(crate) g: usize,
-    /// Their origin, while the bundle's lanes still share it.
-    pub(crate) shared: Option<Vec3>,
-    /// The stone's plane count.
-    pub(crate) planes: usize,
-}
-
 impl Tracer<'_> {
     /// Traces a wavelength bundle until every lane has left the stone or died: the rays
     /// that refract out are queued on the mono stack in the order the per-ray path would
@@ -357,19 +344,12 @@ impl Tracer<'_> {
                 }
                 // The group in the fewest quarters that hold it (up to the run's width), so
                 // no step computes more than three lanes of nothing.
-                let group = Group {
-                    k0,
-                    g,
-                    shared,
-                    planes,
-                };
+                let (guess, kept) = (&mut guess, &mut kept);
                 match g {
-                    ..=4 => self.bundle_group::<4>(&st, group, &mut guess, &mut kept, w),
-                    5..=8 if W >= 8 => self.bundle_group::<8>(&st, group, &mut guess, &mut kept, w),
-                    9..=12 if W >= 12 => {
-                        self.bundle_group::<12>(&st, group, &mut guess, &mut kept, w)
-                    }
-                    _ => self.bundle_group::<W>(&st, group, &mut guess, &mut kept, w),
+                    ..=4 => self.bundle_group::<4>(&st, (k0, g), guess, kept, w),
+                    5..=8 if W >= 8 => self.bundle_group::<8>(&st, (k0, g), guess, kept, w),
+                    9..=12 if W >= 12 => self.bundle_group::<12>(&st, (k0, g), guess, kept, w),
+                    _ => self.bundle_group::<W>(&st, (k0, g), guess, kept, w),
                 }
             }
             w.scratch.lanes.truncate_live(kept);
@@ -412,22 +392,19 @@ impl Tracer<'_> {
     }
 
     /// One step of the `g` lanes from `k0` of a bundle, W to a vector (`g ≤ W`): their
-    /// exits, then their interface events.
+    /// exits (from `guess`, the facet the lane before them left by, which it updates), then
+    /// their interface events.
     #[inline(always)]
     fn bundle_group<const W: usize>(
         &self,
         st: &Step,
-        Group {
-            k0,
-            g,
-            shared,
-            planes,
-        }: Group,
+        (k0, g): (usize, usize),
         guess: &mut u32,
         kept: &mut usize,
         w: &mut Walk,
     ) {
-        let hull = st.hull;
+        let (hull, shared) = (st.hull, st.shared);
+        let planes = hull.planes();
         let learned_slot = |l: &Lanes, k: usize| {
             Guesses::key(st.inside, l.lane[k].facet, direction_bin(l.lane[k].d))
         };

@@ -394,9 +394,10 @@ impl<'a> Tracer<'a> {
         sc.lanes.truncate(b.start);
     }
 
-    /// Steps every lane of the wave to its end and keeps each bundle's light.
+    /// Steps every lane of the wave to its end and keeps each bundle's light. (Its time is
+    /// counted in `split_ns` by the caller: inside a sample's monochromatic part, or by
+    /// [`Tracer::finish_samples`].)
     fn step_wave(&self, w: &mut Walk) {
-        let started = Instant::now();
         let sc = &mut *w.scratch;
         std::mem::swap(&mut sc.lanes, &mut sc.wave.lanes);
         let stone = sc.wave.stone;
@@ -408,7 +409,6 @@ impl<'a> Tracer<'a> {
         sc.wave.bundles.clear();
         sc.lanes.truncate(0);
         std::mem::swap(&mut sc.lanes, &mut sc.wave.lanes);
-        w.n.split_ns += started.elapsed().as_nanos() as u64;
     }
 
     /// Finishes a pixel's samples traced by [`Tracer::trace_deferring`] (`values[s]` of
@@ -421,6 +421,7 @@ impl<'a> Tracer<'a> {
         values: &mut [SampleValue],
     ) {
         if !scratch.wave.lanes.lane.is_empty() && !self.cancelled() {
+            let started = Instant::now();
             // Nothing a wave's lanes meet draws a sample.
             let mut sampler = Sampler::new(0, 0, 0, 0);
             let mut w = Walk {
@@ -431,6 +432,7 @@ impl<'a> Tracer<'a> {
                 jitter: 0.5,
             };
             self.step_wave(&mut w);
+            n.split_ns += started.elapsed().as_nanos() as u64;
         }
         scratch.wave.lanes.truncate(0);
         scratch.wave.bundles.clear();
