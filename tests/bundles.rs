@@ -528,8 +528,7 @@ fn the_lane_width_is_chosen_at_run_time_and_changes_no_byte() {
             .output()
             .unwrap()
     };
-    let has = |w: LaneWidth| w.level().lanes() > 4;
-    let (avx2, avx512) = (has(LaneWidth::Avx2), has(LaneWidth::Avx512));
+    let (avx2, avx512) = (LaneWidth::Avx2.available(), LaneWidth::Avx512.available());
     // The widths to compare: those the CPU has, up to the one GEMFIRE_SIMD names.
     let testable = LaneWidth::up_to_env();
     let mut widths = vec!["scalar", "sse", "auto"];

@@ -382,7 +382,7 @@ fn every_shipped_sequence_is_bit_identical_on_any_thread_count_and_lane_width() 
                 "{name}, dispersion {dispersion}: scalar lanes against four"
             );
             for wide in LaneWidth::up_to_env() {
-                if wide.level().lanes() > 4 {
+                if wide > LaneWidth::Sse {
                     assert_eq!(
                         encode(2, wide),
                         sse,

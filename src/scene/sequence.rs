@@ -174,8 +174,7 @@ impl LaneWidth {
     /// The width named by `GEMFIRE_SIMD` (`auto`, or unset, is the widest this CPU has), or
     /// why the name cannot be honoured on this machine.
     pub fn from_env(value: Option<&str>) -> Result<LaneWidth, String> {
-        let avx2 = crate::wide::Level::avx2().is_some();
-        let avx512 = crate::wide::Level::avx512().is_some();
+        let (avx2, avx512) = (LaneWidth::Avx2.available(), LaneWidth::Avx512.available());
         let widths = format!(
             "this CPU steps {}",
             [
@@ -218,18 +217,25 @@ impl LaneWidth {
         ]
         .into_iter()
         .filter(|&w| w <= cap)
-        .filter(|w| matches!(w, LaneWidth::Scalar | LaneWidth::Sse) || w.level().lanes() > 4)
+        .filter(|w| w.available())
         .collect()
     }
 
     /// What `auto` picks: the widest width this CPU has.
     pub fn best() -> LaneWidth {
-        if crate::wide::Level::avx512().is_some() {
-            LaneWidth::Avx512
-        } else if crate::wide::Level::avx2().is_some() {
-            LaneWidth::Avx2
-        } else {
-            LaneWidth::Sse
+        [LaneWidth::Avx512, LaneWidth::Avx2]
+            .into_iter()
+            .find(|w| w.available())
+            .unwrap_or(LaneWidth::Sse)
+    }
+
+    /// Whether this CPU has the width's instruction set (scalar and sse: always).
+    pub fn available(self) -> bool {
+        use crate::wide::Level;
+        match self {
+            LaneWidth::Scalar | LaneWidth::Sse => true,
+            LaneWidth::Avx2 => Level::avx2().is_some(),
+            LaneWidth::Avx512 => Level::avx512().is_some(),
         }
     }
 
